@@ -1,0 +1,242 @@
+//! The validated scene: the only form of a case the solver ever sees.
+//!
+//! Every value here has been range-checked by [`super::validate`]; the fields are public for
+//! reading, but a `Scene` can only be built by validating a raw case (its constructor is
+//! crate-private), so holding one means holding a runnable scene. SI units throughout.
+
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// A runnable, validated scene.
+#[derive(Debug, Clone, Serialize)]
+pub struct Scene {
+    pub name: String,
+    pub description: String,
+    pub time: TimeControl,
+    pub fluid: FluidProps,
+    pub particles: Resolution,
+    pub tank: Tank,
+    /// Rectangles of water at rest at t = 0 (at least one).
+    pub fluid_blocks: Vec<Rect>,
+    pub pressure: PressureScheme,
+    pub solver: LinearSolverChoice,
+    pub effects: Effects,
+    pub sensors: Vec<SensorSpec>,
+    pub output: OutputSpec,
+    /// Directory the case file was read from; relative paths in the case (reference data)
+    /// are resolved against it when they do not exist relative to the working directory.
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TimeControl {
+    /// Simulated end time, s (> 0).
+    pub end: f64,
+    /// Courant number on h / |u|max (0 < cfl ≤ 1).
+    pub cfl: f64,
+    /// Largest time step allowed, s (> 0).
+    pub dt_max: f64,
+    /// A step smaller than this is a blow-up, s (> 0, < dt_max).
+    pub dt_min: f64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct FluidProps {
+    /// Reference density ρ₀, kg/m³ (> 0).
+    pub density: f64,
+    /// Gravitational acceleration, m/s² (finite).
+    pub gravity: [f64; 2],
+}
+
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelKind {
+    /// Wendland C2, support 2h.
+    WendlandC2,
+    /// Cubic B-spline (Monaghan & Lattanzio 1985), support 2h.
+    CubicSpline,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Resolution {
+    /// Initial particle spacing Δx, m (> 0).
+    pub spacing: f64,
+    /// Smoothing length over spacing, h/Δx (in [1.0, 2.5]).
+    pub h_over_dx: f64,
+    pub kernel: KernelKind,
+    /// Number of dummy-particle layers behind each wall (≥ 1); enough to fill the kernel
+    /// support plus R_I.
+    pub boundary_layers: usize,
+}
+
+/// An axis-aligned rectangle [x0, x1] × [y0, y1], m, with x0 < x1 and y0 < y1.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Rect {
+    pub x: [f64; 2],
+    pub y: [f64; 2],
+}
+
+#[derive(Debug, Clone, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Tank {
+    /// An open-topped rectangular tank with its bottom-left inner corner at the origin.
+    Box { length: f64, height: f64 },
+}
+
+impl Tank {
+    /// The inner extent of the tank: [0, length] × [0, height].
+    pub fn bounds(&self) -> Rect {
+        match *self {
+            Tank::Box { length, height } => Rect {
+                x: [0.0, length],
+                y: [0.0, height],
+            },
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CentreTerm {
+    /// −p̃(x_I) from the same interpolant as the circle points (MLPG_R practice).
+    Interpolated,
+    /// −p_I, the particle's own unknown.
+    Particle,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Interpolation {
+    /// Moving least squares with a linear basis (first-order consistent).
+    Mls,
+    /// Shepard-normalised kernel sum (zeroth-order consistent).
+    Shepard,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(tag = "method", rename_all = "snake_case")]
+pub enum FreeSurfaceMethod {
+    /// The seed's five-condition sequence, as reconstructed in METHOD.md §2.1.
+    FiveCondition {
+        /// Density-ratio threshold α (seed: 0.90).
+        alpha: f64,
+        /// Off-centre threshold of the auxiliary function f_sp_a (in (0, 1)).
+        offcentre: f64,
+        /// Count threshold for NumB / NumC in condition (e) (seed: 2).
+        sparse_count: usize,
+    },
+    /// Divergence of position ∇·r below a threshold (Lee et al. 2008; Lind et al. 2012).
+    PositionDivergence { threshold: f64 },
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct PressureScheme {
+    /// Rankine-source radius over spacing, R_I/Δx (in (0, 1]).
+    pub rankine_radius: f64,
+    /// Number M of integration points on the circle (≥ 4).
+    pub integration_points: usize,
+    /// Density-invariance blend γ of seed Eq. 3 (in [0, 1)).
+    pub gamma: f64,
+    pub centre_term: CentreTerm,
+    pub interpolation: Interpolation,
+    pub free_surface: FreeSurfaceMethod,
+    /// MLS smoothing of the solved pressure before the corrector (MLPG_R practice).
+    pub smoothing: bool,
+    pub wall_condition: WallCondition,
+}
+
+/// How the wall rows discretise the Neumann condition of seed Eq. 5.
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum WallCondition {
+    /// p_w extrapolated from the fluid with the gradient Eq. 5 prescribes (Adami et al. 2012).
+    Extrapolated,
+    /// n·∇p by the weighted-least-squares gradient at the wall particle (MLPG_R).
+    Wls,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Preconditioner {
+    Jacobi,
+    Ilu0,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(tag = "method", rename_all = "snake_case")]
+pub enum LinearSolverChoice {
+    /// faer's sparse LU (direct).
+    Lu,
+    /// BiCGSTAB (van der Vorst 1992), warm-started from the last pressure.
+    Bicgstab {
+        preconditioner: Preconditioner,
+        /// Relative residual tolerance (in (0, 1)).
+        tolerance: f64,
+        /// Iteration limit (≥ 1).
+        max_iterations: usize,
+    },
+}
+
+/// Optional physics. `None` means the effect is off and is not built into the pipeline.
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct Effects {
+    pub viscosity: Option<Viscosity>,
+    pub shifting: Option<Shifting>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Viscosity {
+    /// Kinematic viscosity ν, m²/s (> 0). Laminar, Morris et al. (1997).
+    pub nu: f64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Shifting {
+    /// Fickian shifting coefficient A of Lind et al. (2012), D = A h |u| Δt (in (0, 20]).
+    pub coefficient: f64,
+}
+
+/// How a sensor's recorded series compares with a reference data file.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reference {
+    /// CSV file (comment lines start with '#', first other line is the header).
+    pub file: PathBuf,
+    /// Column holding the (possibly non-dimensional) time.
+    pub time_column: String,
+    /// Column holding the (possibly non-dimensional) value.
+    pub value_column: String,
+    /// t[s] = time_scale * file_time (> 0).
+    pub time_scale: f64,
+    /// value[SI] = value_scale * file_value (≠ 0).
+    pub value_scale: f64,
+    /// Label of the reference series in plots.
+    pub label: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SensorSpec {
+    /// Unique name, `[A-Za-z0-9_]+`; also the CSV column name.
+    pub name: String,
+    pub kind: SensorKind,
+    /// Sample every this many steps (≥ 1).
+    pub every: usize,
+    pub reference: Option<Reference>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SensorKind {
+    /// Leading edge of the surge along the bed, measured from `origin_x`, m.
+    SurgeFront { origin_x: f64 },
+    /// Height of the water column at the wall at `wall_x`, m.
+    ColumnHeight { wall_x: f64 },
+    /// Pressure at a point, interpolated from nearby particles, Pa.
+    PressureProbe { position: [f64; 2] },
+}
+
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct OutputSpec {
+    /// Simulated times (s, within [0, end]) at which particle snapshots are drawn.
+    pub snapshots: Vec<f64>,
+}

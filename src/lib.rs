@@ -1,0 +1,19 @@
+//! isph-r: a 2D numerical wave tank solved with ISPH_R — incompressible SPH whose pressure
+//! equation is rewritten with a Rankine source solution, so that no second derivative of
+//! pressure is approximated (Zheng, Hu, Ma & Duan 2015; Zheng, Ma & Duan 2014).
+//!
+//! The physics core ([`solver`], [`particles`], [`kernel`], [`neighbors`], [`geometry`],
+//! [`sensors`]) does no I/O; the front ends and outputs sit at the edge ([`output`]).
+
+pub mod case;
+pub mod geometry;
+pub mod kernel;
+pub mod neighbors;
+pub mod output;
+pub mod particles;
+pub mod plot;
+pub mod sensors;
+pub mod simulation;
+pub mod solver;
+
+pub use simulation::{Simulation, StepError, StepReport};

@@ -1,0 +1,188 @@
+//! Cell-linked-list neighbour search (Hockney & Eastwood 1988; the standard SPH "linked cell").
+//!
+//! Particles are binned into square cells of side ≥ the search radius; a particle's
+//! neighbours lie in its own and the eight surrounding cells. The grid is rebuilt every step
+//! (a counting sort, O(N)); neighbour lists are filled in parallel into per-particle vectors
+//! that keep their capacity, so a step allocates nothing once the lists have grown.
+
+use rayon::prelude::*;
+
+/// Particles binned into cells, for queries at particles or at arbitrary points.
+#[derive(Debug, Default)]
+pub struct CellGrid {
+    cell: f64,
+    origin: [f64; 2],
+    nx: usize,
+    ny: usize,
+    /// `start[c]..start[c+1]` indexes `sorted` for cell c.
+    start: Vec<u32>,
+    sorted: Vec<u32>,
+    cell_of: Vec<u32>,
+    fill: Vec<u32>,
+}
+
+impl CellGrid {
+    /// Bins `pos` into cells of side `cell` (m, > 0).
+    pub fn build(&mut self, pos: &[[f64; 2]], cell: f64) {
+        assert!(cell > 0.0);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in pos {
+            for d in 0..2 {
+                lo[d] = lo[d].min(p[d]);
+                hi[d] = hi[d].max(p[d]);
+            }
+        }
+        if pos.is_empty() {
+            lo = [0.0; 2];
+            hi = [0.0; 2];
+        }
+        self.cell = cell;
+        self.origin = lo;
+        self.nx = ((hi[0] - lo[0]) / cell).floor() as usize + 1;
+        self.ny = ((hi[1] - lo[1]) / cell).floor() as usize + 1;
+        let ncell = self.nx * self.ny;
+        self.start.clear();
+        self.start.resize(ncell + 1, 0);
+        let mut cell_of = std::mem::take(&mut self.cell_of);
+        cell_of.clear();
+        cell_of.extend(pos.iter().map(|p| self.cell_index(p) as u32));
+        self.cell_of = cell_of;
+        for &c in &self.cell_of {
+            self.start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.start[c + 1] += self.start[c];
+        }
+        self.sorted.clear();
+        self.sorted.resize(pos.len(), 0);
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.start[..ncell]);
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            self.sorted[self.fill[c as usize] as usize] = i as u32;
+            self.fill[c as usize] += 1;
+        }
+    }
+
+    #[inline]
+    fn cell_coords(&self, p: &[f64; 2]) -> (i64, i64) {
+        (
+            ((p[0] - self.origin[0]) / self.cell).floor() as i64,
+            ((p[1] - self.origin[1]) / self.cell).floor() as i64,
+        )
+    }
+
+    #[inline]
+    fn cell_index(&self, p: &[f64; 2]) -> usize {
+        let (cx, cy) = self.cell_coords(p);
+        let cx = cx.clamp(0, self.nx as i64 - 1) as usize;
+        let cy = cy.clamp(0, self.ny as i64 - 1) as usize;
+        cy * self.nx + cx
+    }
+
+    /// Calls `f(j)` for every particle j with |x_j − p| < radius (radius ≤ the cell size).
+    #[inline]
+    pub fn for_each_near(&self, pos: &[[f64; 2]], p: [f64; 2], radius: f64, mut f: impl FnMut(usize)) {
+        debug_assert!(radius <= self.cell * (1.0 + 1e-12));
+        let r2 = radius * radius;
+        let (cx, cy) = self.cell_coords(&p);
+        for yy in (cy - 1).max(0)..=(cy + 1).min(self.ny as i64 - 1) {
+            for xx in (cx - 1).max(0)..=(cx + 1).min(self.nx as i64 - 1) {
+                let c = yy as usize * self.nx + xx as usize;
+                for &j in &self.sorted[self.start[c] as usize..self.start[c + 1] as usize] {
+                    let q = pos[j as usize];
+                    let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                    if dx * dx + dy * dy < r2 {
+                        f(j as usize);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Neighbour lists within a fixed radius, one per particle, excluding the particle itself.
+#[derive(Debug, Default)]
+pub struct NeighborLists {
+    pub radius: f64,
+    lists: Vec<Vec<u32>>,
+}
+
+impl NeighborLists {
+    /// Rebuilds all lists for `pos` within `radius` using `grid` (built with cell ≥ radius).
+    pub fn rebuild(&mut self, grid: &CellGrid, pos: &[[f64; 2]], radius: f64) {
+        self.radius = radius;
+        self.lists.resize_with(pos.len(), Vec::new);
+        self.lists.par_iter_mut().enumerate().for_each(|(i, list)| {
+            list.clear();
+            grid.for_each_near(pos, pos[i], radius, |j| {
+                if j != i {
+                    list.push(j as u32);
+                }
+            });
+        });
+    }
+
+    #[inline]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.lists[i]
+    }
+
+    pub fn len(&self) -> usize {
+        self.lists.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.lists.is_empty()
+    }
+
+    /// Total number of (directed) neighbour pairs.
+    pub fn pairs(&self) -> usize {
+        self.lists.iter().map(Vec::len).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cloud(n: usize, seed: u64) -> Vec<[f64; 2]> {
+        let mut s = seed;
+        let mut rnd = move || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n).map(|_| [rnd() * 1.3 - 0.2, rnd() * 0.7]).collect()
+    }
+
+    #[test]
+    fn identical_to_brute_force() {
+        let pos = cloud(3000, 7);
+        let radius = 0.037;
+        let mut grid = CellGrid::default();
+        grid.build(&pos, radius);
+        let mut nl = NeighborLists::default();
+        nl.rebuild(&grid, &pos, radius);
+        for i in 0..pos.len() {
+            let mut fast: Vec<u32> = nl.of(i).to_vec();
+            fast.sort_unstable();
+            let brute: Vec<u32> = (0..pos.len())
+                .filter(|&j| j != i)
+                .filter(|&j| {
+                    let (dx, dy) = (pos[j][0] - pos[i][0], pos[j][1] - pos[i][1]);
+                    dx * dx + dy * dy < radius * radius
+                })
+                .map(|j| j as u32)
+                .collect();
+            assert_eq!(fast, brute, "particle {i}");
+        }
+        // a point query agrees as well
+        let p = [0.5, 0.3];
+        let mut q = Vec::new();
+        grid.for_each_near(&pos, p, radius, |j| q.push(j));
+        q.sort_unstable();
+        let b: Vec<usize> = (0..pos.len())
+            .filter(|&j| (pos[j][0] - p[0]).hypot(pos[j][1] - p[1]) < radius)
+            .collect();
+        assert_eq!(q, b);
+    }
+}

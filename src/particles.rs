@@ -1,0 +1,78 @@
+//! Particle state as a structure of arrays.
+//!
+//! Three kinds of particle, as in ISPH with dummy boundaries (Shao & Lo 2003; Ma & Zhou 2009):
+//! * **fluid** particles carry the flow;
+//! * **wall** particles lie on a solid boundary; their pressure is an unknown of the pressure
+//!   equation with the Neumann condition of seed Eq. 5, and they carry an outward normal
+//!   (pointing out of the water, into the solid);
+//! * **dummy** particles fill two to four layers behind the wall so that kernel sums and
+//!   interpolations near the wall have full support; each is tied to one wall particle (its
+//!   parent) and its pressure is extrapolated from it.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Kind {
+    Fluid = 0,
+    Wall = 1,
+    Dummy = 2,
+}
+
+/// The particle cloud. All columns have the same length; index i is one particle in all.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct Particles {
+    /// Position, m.
+    pub pos: Vec<[f64; 2]>,
+    /// Velocity, m/s (walls and dummies: the wall's velocity).
+    pub vel: Vec<[f64; 2]>,
+    /// Pressure, Pa (relative to the atmosphere).
+    pub p: Vec<f64>,
+    /// Volume the particle stands for, m² (per unit depth).
+    pub vol: Vec<f64>,
+    pub kind: Vec<Kind>,
+    /// Outward unit normal of the boundary (wall particles and, copied, their dummies);
+    /// zero for fluid.
+    pub normal: Vec<[f64; 2]>,
+    /// For a dummy, the index of its wall particle; for others, the particle itself.
+    pub parent: Vec<u32>,
+    /// Whether the particle was on the free surface in the last step (fluid only).
+    pub free_surface: Vec<bool>,
+    /// Initial particle spacing Δx, m.
+    pub dx: f64,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    pub fn push(&mut self, kind: Kind, pos: [f64; 2], vol: f64, normal: [f64; 2], parent: u32) {
+        self.pos.push(pos);
+        self.vel.push([0.0; 2]);
+        self.p.push(0.0);
+        self.vol.push(vol);
+        self.kind.push(kind);
+        self.normal.push(normal);
+        self.parent.push(parent);
+        self.free_surface.push(false);
+    }
+
+    pub fn count(&self, kind: Kind) -> usize {
+        self.kind.iter().filter(|&&k| k == kind).count()
+    }
+
+    /// Indices of the fluid particles.
+    pub fn fluid(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.len()).filter(|&i| self.kind[i] == Kind::Fluid)
+    }
+
+    /// Total fluid area (volume per unit depth), m².
+    pub fn fluid_area(&self) -> f64 {
+        self.fluid().map(|i| self.vol[i]).sum()
+    }
+}

@@ -1,0 +1,97 @@
+//! Sensors: read-only probes of the state, each sampled on its own schedule (every N steps).
+//!
+//! * **surge front** — the leading edge of the water along the bed, measured from `origin_x`:
+//!   the largest x of a fluid particle in the bed band (centre below 2.5Δx above the bed) that
+//!   has at least two fluid neighbours within 1.5Δx (so a lone droplet ahead does not count),
+//!   plus Δx/2 because a particle stands for the cell around it (at t = 0 this gives the
+//!   column's width exactly);
+//! * **column height** — the top of the water at the wall at `wall_x`: the largest y of a
+//!   connected fluid particle within Δx of the wall line, plus Δx/2;
+//! * **pressure probe** — pressure at a point, Pa: the linear-basis MLS interpolant over the
+//!   fluid, wall and dummy particles within the kernel support of the point, 0 when no fluid
+//!   particle is within the support (a dry probe).
+
+use crate::case::{Interpolation, SensorKind, SensorSpec};
+use crate::particles::{Kind, Particles};
+use crate::solver::interp::weights;
+use crate::solver::{Config, Workspace, norm, sub};
+
+/// A configured sensor.
+#[derive(Debug, Clone)]
+pub struct Sensor {
+    pub name: String,
+    pub kind: SensorKind,
+    pub every: usize,
+}
+
+impl Sensor {
+    pub fn from_spec(s: &SensorSpec) -> Self {
+        Self { name: s.name.clone(), kind: s.kind, every: s.every }
+    }
+
+    /// SI unit of the reading.
+    pub fn unit(&self) -> &'static str {
+        match self.kind {
+            SensorKind::PressureProbe { .. } => "Pa",
+            _ => "m",
+        }
+    }
+
+    pub fn label(&self) -> &'static str {
+        match self.kind {
+            SensorKind::SurgeFront { .. } => "surge front",
+            SensorKind::ColumnHeight { .. } => "column height",
+            SensorKind::PressureProbe { .. } => "pressure probe",
+        }
+    }
+
+    /// Whether the sensor samples after step number `step` (1-based).
+    pub fn due(&self, step: u64) -> bool {
+        step % self.every as u64 == 0
+    }
+
+    pub fn sample(&self, ps: &Particles, ws: &Workspace, cfg: &Config) -> f64 {
+        let dx = cfg.dx;
+        let connected = |i: usize| {
+            ws.nbr.of(i).iter().filter(|&&j| ps.kind[j as usize] == Kind::Fluid && norm(sub(ps.pos[j as usize], ps.pos[i])) < 1.5 * dx).count() >= 2
+        };
+        match self.kind {
+            SensorKind::SurgeFront { origin_x } => {
+                let bed = cfg.bounds[2];
+                ps.fluid()
+                    .filter(|&i| ps.pos[i][1] < bed + 2.5 * dx && connected(i))
+                    .map(|i| ps.pos[i][0])
+                    .fold(f64::NAN, f64::max)
+                    + 0.5 * dx
+                    - origin_x
+            }
+            SensorKind::ColumnHeight { wall_x } => {
+                ps.fluid()
+                    .filter(|&i| (ps.pos[i][0] - wall_x).abs() < dx && connected(i))
+                    .map(|i| ps.pos[i][1])
+                    .fold(f64::NAN, f64::max)
+                    + 0.5 * dx
+                    - cfg.bounds[2]
+            }
+            SensorKind::PressureProbe { position } => probe_pressure(ps, ws, cfg, position),
+        }
+    }
+}
+
+/// Pressure at `x` from the particles around it; 0 when no fluid is within the support.
+pub fn probe_pressure(ps: &Particles, ws: &Workspace, cfg: &Config, x: [f64; 2]) -> f64 {
+    let mut cand = Vec::new();
+    let mut wet = false;
+    ws.grid.for_each_near(&ps.pos, x, cfg.kernel.support(), |j| {
+        wet |= ps.kind[j] == Kind::Fluid;
+        cand.push(j as u32);
+    });
+    if !wet {
+        return 0.0;
+    }
+    let mut w = Vec::new();
+    if !weights(Interpolation::Mls, &cfg.kernel, x, &cand, &ps.pos, &ps.vol, &mut w) {
+        return 0.0;
+    }
+    w.iter().map(|&(s, wt)| wt * ps.p[cand[s as usize] as usize]).sum()
+}

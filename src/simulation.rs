@@ -1,0 +1,162 @@
+//! The `Simulation`: state, the pipeline built from the scene, and the small surface every
+//! front end drives — advance, then read the state and the sensor readings.
+
+use crate::case::Scene;
+use crate::geometry;
+use crate::particles::Particles;
+use crate::sensors::Sensor;
+use crate::solver::effects::DtLimit;
+use crate::solver::pipeline::{Pipeline, StageFailure, time_step};
+use crate::solver::{Clock, Config, Workspace};
+use serde::Serialize;
+use std::time::{Duration, Instant};
+
+/// What one step did.
+#[derive(Debug, Clone, Serialize)]
+pub struct StepReport {
+    pub step: u64,
+    /// Simulated time at the end of the step, s.
+    pub time: f64,
+    pub dt: f64,
+    pub dt_limit: DtLimit,
+    pub solver_iterations: usize,
+    pub solver_residual: f64,
+    pub free_surface_particles: usize,
+    pub clamped_particles: usize,
+    /// Wall time of the step, s.
+    pub wall_time: f64,
+    /// One entry per sensor: its reading when it was due this step.
+    pub readings: Vec<Option<f64>>,
+}
+
+/// A step that failed: where, when and why. The simulation keeps the last good state.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("step {step} (t = {time:.6} s → {target:.6} s, dt = {dt:.3e} s) failed in stage '{stage}': {failure}")]
+pub struct StepError {
+    pub step: u64,
+    /// Time at the start of the failed step, s.
+    pub time: f64,
+    pub target: f64,
+    pub dt: f64,
+    pub stage: String,
+    pub failure: StageFailure,
+}
+
+pub struct Simulation {
+    scene: Scene,
+    cfg: Config,
+    ps: Particles,
+    last_good: Particles,
+    ws: Workspace,
+    pipeline: Pipeline,
+    sensors: Vec<Sensor>,
+    sensor_time: Duration,
+    t: f64,
+    step: u64,
+    dt_prev: Option<f64>,
+}
+
+impl Simulation {
+    pub fn new(scene: Scene) -> Self {
+        let cfg = Config::from_scene(&scene);
+        let ps = geometry::build(&scene);
+        let pipeline = Pipeline::build(&scene);
+        let sensors = scene.sensors.iter().map(Sensor::from_spec).collect();
+        let mut ws = Workspace::default();
+        ws.grid.build(&ps.pos, cfg.search_radius);
+        ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
+        Self { scene, cfg, last_good: ps.clone(), ps, ws, pipeline, sensors, sensor_time: Duration::ZERO, t: 0.0, step: 0, dt_prev: None }
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+    pub fn particles(&self) -> &Particles {
+        &self.ps
+    }
+    pub fn workspace(&self) -> &Workspace {
+        &self.ws
+    }
+    pub fn sensors(&self) -> &[Sensor] {
+        &self.sensors
+    }
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+    /// Solves where the iterative method failed and the direct LU took over.
+    pub fn fallback_solves(&self) -> u64 {
+        self.ws.fallback_solves
+    }
+
+    /// Names of the stages of a step, physics then sensors.
+    pub fn stage_names(&self) -> Vec<String> {
+        let mut v = self.pipeline.stage_names();
+        v.extend(self.sensors.iter().map(|s| format!("sensor {} ({})", s.name, s.label())));
+        v
+    }
+
+    /// Accumulated wall time per stage; the sensors are reported together.
+    pub fn stage_timings(&self) -> Vec<(String, Duration)> {
+        let mut v = self.pipeline.timings();
+        if !self.sensors.is_empty() {
+            v.push(("sensors".into(), self.sensor_time));
+        }
+        v
+    }
+
+    /// Takes one step, no further than `t_target`. On failure the state is rolled back to
+    /// the start of the step.
+    pub fn step_towards(&mut self, t_target: f64) -> Result<StepReport, StepError> {
+        let start = Instant::now();
+        let (dt, dt_limit) = time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
+        let clock = Clock { t: self.t, dt, step: self.step + 1 };
+        self.last_good.clone_from(&self.ps);
+        let fail = |stage: String, failure| StepError { step: clock.step, time: clock.t, target: clock.t + dt, dt, stage, failure };
+        if dt < self.cfg.dt_min && dt_limit != DtLimit::Target {
+            return Err(fail(
+                "time step".into(),
+                StageFailure::NonFinite { what: "time step (below dt_min)", particle: 0, kind: crate::particles::Kind::Fluid, x: dt, y: self.cfg.dt_min },
+            ));
+        }
+        if let Err((stage, failure)) = self.pipeline.run(&mut self.ps, &mut self.ws, &self.cfg, &clock) {
+            std::mem::swap(&mut self.ps, &mut self.last_good);
+            return Err(fail(stage, failure));
+        }
+        self.t = if dt_limit == DtLimit::Target { t_target } else { self.t + dt };
+        self.step += 1;
+        if dt_limit != DtLimit::Target {
+            self.dt_prev = Some(dt);
+        }
+        let s0 = Instant::now();
+        let readings = self.sensors.iter().map(|s| s.due(self.step).then(|| s.sample(&self.ps, &self.ws, &self.cfg))).collect();
+        self.sensor_time += s0.elapsed();
+        Ok(StepReport {
+            step: self.step,
+            time: self.t,
+            dt,
+            dt_limit,
+            solver_iterations: self.ws.solve.iterations,
+            solver_residual: self.ws.solve.residual,
+            free_surface_particles: self.ws.n_free_surface,
+            clamped_particles: self.ws.n_clamped,
+            wall_time: start.elapsed().as_secs_f64(),
+            readings,
+        })
+    }
+
+    /// Advances to `t_end`, calling `observe` after every step.
+    pub fn run_until(&mut self, t_end: f64, mut observe: impl FnMut(&Simulation, &StepReport)) -> Result<(), StepError> {
+        while self.t < t_end - 1e-12 {
+            let r = self.step_towards(t_end)?;
+            observe(self, &r);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,91 @@
+//! Corrector of the projection: uⁿ⁺¹ = u* − Δt ∇pⁿ⁺¹/ρ, rⁿ⁺¹ = rⁿ + ½Δt(uⁿ + uⁿ⁺¹)
+//! (the position update of PySPH's ISPH integrator, METHOD.md §1.5).
+//!
+//! The pressure gradient is the kernel-gradient-corrected difference form (Bonet & Lok 1999):
+//! ∇p_i = B_i⁻¹ Σ_j V_j (p_j − p_i) ∇_iW_ij with B_i = Σ_j V_j ∇_iW_ij ⊗ (x_j − x_i), which is
+//! exact for linear p also where the support is truncated (free surface, walls). Where B_i is
+//! near singular (a splash with few neighbours) the uncorrected sum is used.
+
+use super::{Clock, Config, Workspace, sub};
+use crate::neighbors::NeighborLists;
+use crate::particles::{Kind, Particles};
+use rayon::prelude::*;
+
+/// Corrected SPH gradient of the field `f` at particle i over its neighbours.
+pub fn gradient(pos: &[[f64; 2]], vol: &[f64], nbr: &NeighborLists, cfg: &Config, i: usize, f: &[f64]) -> [f64; 2] {
+    let k = &cfg.kernel;
+    let xi = pos[i];
+    let (mut b00, mut b01, mut b10, mut b11) = (0.0, 0.0, 0.0, 0.0);
+    let mut g = [0.0; 2];
+    for &j in nbr.of(i) {
+        let j = j as usize;
+        let d = sub(xi, pos[j]);
+        let c = k.dw_over_r((d[0] * d[0] + d[1] * d[1]).sqrt()) * vol[j];
+        if c == 0.0 {
+            continue;
+        }
+        let gw = [c * d[0], c * d[1]]; // V_j ∇_iW_ij
+        let df = f[j] - f[i];
+        g[0] += df * gw[0];
+        g[1] += df * gw[1];
+        // B += V_j ∇_iW_ij ⊗ (x_j − x_i), and x_j − x_i = −d
+        b00 -= gw[0] * d[0];
+        b01 -= gw[0] * d[1];
+        b10 -= gw[1] * d[0];
+        b11 -= gw[1] * d[1];
+    }
+    let det = b00 * b11 - b01 * b10;
+    // On a full lattice B = I (det 1); below 0.05 the correction would amplify noise.
+    if det.abs() > 0.05 { [(b11 * g[0] - b01 * g[1]) / det, (-b10 * g[0] + b00 * g[1]) / det] } else { g }
+}
+
+/// Applies the pressure correction to the fluid velocities, then moves the fluid particles.
+pub fn correct(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock) {
+    let dt = clock.dt;
+    let Particles { pos, vel, p, vol, kind, .. } = ps;
+    let (pos_r, p, vol, kind) = (&*pos, &*p, &*vol, &*kind);
+    vel.par_iter_mut().enumerate().for_each(|(i, v)| {
+        if kind[i] == Kind::Fluid {
+            let gp = gradient(pos_r, vol, &ws.nbr, cfg, i, p);
+            let vs = ws.v_star[i];
+            *v = [vs[0] - dt * gp[0] / cfg.rho0, vs[1] - dt * gp[1] / cfg.rho0];
+        }
+    });
+    pos.par_iter_mut().zip(vel.par_iter()).zip(ws.v_old.par_iter()).enumerate().for_each(|(i, ((x, v), v0))| {
+        if kind[i] == Kind::Fluid {
+            x[0] += 0.5 * dt * (v0[0] + v[0]);
+            x[1] += 0.5 * dt * (v0[1] + v[1]);
+        }
+    });
+}
+
+/// MLS smoothing of the solved pressure (the MLPG_R code's `PRESSURE_SMOOTH_SHA`, Ma & Zhou
+/// 2009): every interior fluid particle takes the linear-basis MLS interpolant of the pressure
+/// over its neighbours (fluid, wall and dummy) at its own position; free-surface particles keep
+/// p = 0 and walls keep their solved values. Linear pressure fields are left unchanged, so the
+/// hydrostatic field is not biased; odd–even noise, which the ISPH_R operator (a difference of
+/// smooth interpolants) controls only weakly, is removed before the gradient is taken.
+pub fn smooth_pressure(ps: &mut Particles, ws: &Workspace, cfg: &Config) {
+    use super::interp::weights;
+    let n = ps.len();
+    let ps_ref: &Particles = ps;
+    let smoothed: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(cand, w): &mut (Vec<u32>, Vec<(u32, f64)>), i| {
+                if ps_ref.kind[i] != Kind::Fluid || ps_ref.free_surface[i] {
+                    return ps_ref.p[i];
+                }
+                cand.clear();
+                cand.push(i as u32);
+                cand.extend_from_slice(ws.nbr.of(i));
+                if !weights(cfg.interp, &cfg.kernel, ps_ref.pos[i], cand, &ps_ref.pos, &ps_ref.vol, w) {
+                    return ps_ref.p[i];
+                }
+                w.iter().map(|&(s, wt)| wt * ps_ref.p[cand[s as usize] as usize]).sum()
+            },
+        )
+        .collect();
+    ps.p.copy_from_slice(&smoothed);
+}

@@ -1,0 +1,224 @@
+//! The explicit parts of the step: predictor forces, particle shifting, the wall clamp,
+//! the adaptive time step and the sanity checks.
+
+use super::{Clock, Config, Workspace, dot, norm, sub};
+use crate::particles::{Kind, Particles};
+use rayon::prelude::*;
+
+/// Predictor, body force: u* = uⁿ + Δt g for fluid; walls keep their own velocity.
+pub fn predict_gravity(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
+    let n = ps.len();
+    ws.v_old.clear();
+    ws.v_old.extend_from_slice(&ps.vel);
+    ws.v_star.resize(n, [0.0; 2]);
+    let g = cfg.gravity;
+    let dt = clock.dt;
+    ws.v_star.par_iter_mut().enumerate().for_each(|(i, v)| {
+        let u = ps.vel[i];
+        *v = if ps.kind[i] == Kind::Fluid { [u[0] + dt * g[0], u[1] + dt * g[1]] } else { u };
+    });
+}
+
+/// Laminar viscosity of Morris, Fox & Zhu (1997): (ν∇²u)_i = Σ_j 2ν V_j (x_ij·∇_iW_ij) u_ij /
+/// (r_ij² + 0.01h²), added to u* of fluid particles. Walls and dummies carry the wall
+/// velocity, which makes the walls no-slip.
+pub fn predict_viscosity(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock, nu: f64) {
+    let k = &cfg.kernel;
+    let eps = 0.01 * k.h * k.h;
+    let dt = clock.dt;
+    let nbr = &ws.nbr;
+    ws.v_star.par_iter_mut().enumerate().for_each(|(i, vs)| {
+        if ps.kind[i] != Kind::Fluid {
+            return;
+        }
+        let (xi, ui) = (ps.pos[i], ps.vel[i]);
+        let mut lap = [0.0; 2];
+        for &j in nbr.of(i) {
+            let j = j as usize;
+            let d = sub(xi, ps.pos[j]);
+            let r2 = dot(d, d);
+            let f = k.dw_over_r(r2.sqrt()) * r2; // x_ij·∇_iW_ij
+            if f == 0.0 {
+                continue;
+            }
+            let c = 2.0 * nu * ps.vol[j] * f / (r2 + eps);
+            let uij = sub(ui, ps.vel[j]);
+            lap[0] += c * uij[0];
+            lap[1] += c * uij[1];
+        }
+        vs[0] += dt * lap[0];
+        vs[1] += dt * lap[1];
+    });
+}
+
+/// Fickian particle shifting of Lind, Xu, Stansby & Rogers (2012), with the diffusion
+/// coefficient of Skillen et al. (2013): δr_i = −D ∇C_i, D = A h |u_i| Δt, ∇C_i = Σ_j V_j ∇_iW_ij.
+/// At and next to the free surface only the tangential part is kept, δr ← (I − n⊗n)δr with
+/// n = −∇C/|∇C| (Lind et al. 2012), so the surface is not pushed outward. Shifts are capped at
+/// 0.2h. Fields are not Taylor-corrected after the shift (the pressure is solved afresh each
+/// step; the velocity correction of Xu et al. 2009 eq. 34 is left out, a small O(δr) error).
+pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, coefficient: f64) {
+    let k = &cfg.kernel;
+    let support = k.support();
+    let dt = clock.dt;
+    let cap = 0.2 * k.h;
+    let Particles { pos, vel, vol, kind, free_surface, .. } = ps;
+    let (vel, vol, kind, fs) = (&*vel, &*vol, &*kind, &*free_surface);
+    let deltas: Vec<[f64; 2]> = (0..pos.len())
+        .into_par_iter()
+        .map(|i| {
+            if kind[i] != Kind::Fluid {
+                return [0.0; 2];
+            }
+            let xi = pos[i];
+            let mut gc = [0.0; 2];
+            let mut near_surface = fs[i];
+            for &j in ws.nbr.of(i) {
+                let j = j as usize;
+                let d = sub(xi, pos[j]);
+                let r = norm(d);
+                if r >= support {
+                    continue;
+                }
+                near_surface |= fs[j];
+                let c = k.dw_over_r(r) * vol[j];
+                gc[0] += c * d[0];
+                gc[1] += c * d[1];
+            }
+            let dcoef = coefficient * k.h * norm(vel[i]) * dt;
+            let mut dr = [-dcoef * gc[0], -dcoef * gc[1]];
+            if near_surface {
+                let g = norm(gc);
+                if g > 0.0 {
+                    let n = [-gc[0] / g, -gc[1] / g];
+                    let dn = dot(dr, n);
+                    dr = [dr[0] - dn * n[0], dr[1] - dn * n[1]];
+                }
+            }
+            let len = norm(dr);
+            if len > cap {
+                dr = [dr[0] * cap / len, dr[1] * cap / len];
+            }
+            dr
+        })
+        .collect();
+    pos.par_iter_mut().zip(deltas.par_iter()).for_each(|(x, d)| {
+        x[0] += d[0];
+        x[1] += d[1];
+    });
+}
+
+/// Keeps fluid particles in front of the wall surface (a position clamp in the spirit of the
+/// MLPG_R collision model, METHOD.md §1.5). Wall particles stand Δx/2 behind the wall surface
+/// (see [`crate::geometry`]); a fluid particle closer than `WALL_GAP`·Δx to its nearest wall
+/// particle, measured along the wall normal, is moved back to that distance and loses the
+/// part of its velocity (relative to the wall) that points into the wall.
+pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
+    const WALL_GAP: f64 = 0.5;
+    let gap = WALL_GAP * cfg.dx;
+    let reach = 2.0 * cfg.dx;
+    let Particles { pos, vel, kind, normal, .. } = ps;
+    let (kind, normal) = (&*kind, &*normal);
+    let pos_snapshot: &mut [[f64; 2]] = pos;
+    // Find each fluid particle's nearest wall particle (read-only pass), then clamp.
+    let nearest: Vec<Option<usize>> = (0..pos_snapshot.len())
+        .into_par_iter()
+        .map(|i| {
+            if kind[i] != Kind::Fluid {
+                return None;
+            }
+            let xi = pos_snapshot[i];
+            let mut best = None;
+            let mut bd = reach;
+            for &j in ws.nbr.of(i) {
+                let j = j as usize;
+                if kind[j] == Kind::Wall {
+                    let d = norm(sub(xi, pos_snapshot[j]));
+                    if d < bd {
+                        bd = d;
+                        best = Some(j);
+                    }
+                }
+            }
+            best
+        })
+        .collect();
+    let wall_state: Vec<([f64; 2], [f64; 2])> = nearest
+        .iter()
+        .map(|w| w.map(|w| (pos_snapshot[w], vel[w])).unwrap_or(([0.0; 2], [0.0; 2])))
+        .collect();
+    let clamped: usize = pos_snapshot
+        .par_iter_mut()
+        .zip(vel.par_iter_mut())
+        .enumerate()
+        .map(|(i, (x, v))| {
+            let Some(w) = nearest[i] else { return 0 };
+            let (xw, uw) = wall_state[i];
+            let n = normal[w];
+            let depth = -dot(sub(*x, xw), n); // distance in front of the wall
+            if depth >= gap {
+                return 0;
+            }
+            let push = gap - depth;
+            x[0] -= push * n[0];
+            x[1] -= push * n[1];
+            let vn = dot(sub(*v, uw), n);
+            if vn > 0.0 {
+                v[0] -= vn * n[0];
+                v[1] -= vn * n[1];
+            }
+            1
+        })
+        .sum();
+    ws.n_clamped = clamped;
+}
+
+/// Which limit set the time step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DtLimit {
+    Cfl,
+    Viscous,
+    BodyForce,
+    Maximum,
+    Growth,
+    Target,
+}
+
+/// The adaptive time step: Δt = min(dt_max, C h/|u|max, 0.125 h²/ν, 0.25 √(h/|g|))
+/// (METHOD.md §1.6), growing by at most 10 % a step, and shortened to land on `t_target`.
+pub fn time_step(ps: &Particles, cfg: &Config, prev_dt: Option<f64>, t: f64, t_target: f64) -> (f64, DtLimit) {
+    let h = cfg.kernel.h;
+    let umax = ps.vel.par_iter().map(|v| norm(*v)).reduce(|| 0.0, f64::max);
+    let mut dt = cfg.dt_max;
+    let mut why = DtLimit::Maximum;
+    let mut limit = |v: f64, w: DtLimit| {
+        if v < dt {
+            dt = v;
+            why = w;
+        }
+    };
+    if umax > 0.0 {
+        limit(cfg.cfl * h / umax, DtLimit::Cfl);
+    }
+    if let Some(nu) = cfg.nu {
+        limit(0.125 * h * h / nu, DtLimit::Viscous);
+    }
+    let g = norm(cfg.gravity);
+    if g > 0.0 {
+        limit(0.25 * (h / g).sqrt(), DtLimit::BodyForce);
+    }
+    if let Some(p) = prev_dt {
+        limit(1.1 * p, DtLimit::Growth);
+    }
+    let left = t_target - t;
+    if left <= dt * (1.0 + 1e-9) {
+        dt = left;
+        why = DtLimit::Target;
+    } else if left < 2.0 * dt {
+        // split the remainder evenly rather than leave a sliver
+        dt = 0.5 * left;
+        why = DtLimit::Target;
+    }
+    (dt, why)
+}

@@ -1,0 +1,163 @@
+//! Free-surface particle identification, and the kernel-sum density ratio it uses.
+//!
+//! **Five-condition sequence** of the seed (§2.4, after Zheng, Duan & Ma 2012), as
+//! reconstructed in METHOD.md §2.1 — the 2012 paper's exact auxiliary functions could not be
+//! read, so this is a documented reading, not a transcription. For fluid particle i with
+//! neighbours j (fluid, wall and dummy) inside the kernel support 2h:
+//!
+//! * α_i = Σ_j V_j W_ij / S₀, the density ratio (S₀: the kernel sum on the initial lattice);
+//! * f_sp_a(i) = 1 when the neighbourhood is off-centre: |Σ_j V_j W_ij x_ji| / (h Σ_j V_j W_ij)
+//!   exceeds `offcentre`; its direction gives the outward normal n = −Σ_j V_j W_ij x_ji / |…|;
+//! * f_sp_b / NumB: the umbrella region of Marrone et al. (2010) along n (a disc of radius Δx
+//!   whose rim touches x_i, with its square core near x_i); NumB counts particles in it and
+//!   f_sp_b = (NumB > 0);
+//! * f_sp_c / NumC: the slab of the MLPG_R code (Ma & Zhou 2009, `JUDGEFREESURFACE_SHA`) along n,
+//!   of length 2h and half-width 0.4 · 2h; NumC counts particles in it and f_sp_c = (NumC > 0).
+//!
+//! i is on the free surface when any of these holds:
+//! (a) no fluid neighbour; (b) α ≤ α₀ and f_sp_a; (c) α > α₀, f_sp_a and not f_sp_b;
+//! (d) α > α₀, f_sp_a and not f_sp_c; (e) α ≤ α₀, NumB ≤ k and NumC ≤ k.
+//! Defaults α₀ = 0.90 and k = 2 are the seed's; `offcentre` is chosen by measurement.
+//!
+//! **Position divergence** (Lee et al. 2008; Lind et al. 2012): ∇·r_i = −Σ_j V_j x_ij·∇_iW_ij is
+//! ≈ 2 inside a 2D fluid and falls at the surface; i is on the surface when it is below the
+//! threshold (1.5 by default), or when it has no fluid neighbour.
+
+use super::{Config, Workspace, dot, norm, sub};
+use crate::case::FreeSurfaceMethod;
+use crate::particles::{Kind, Particles};
+use rayon::prelude::*;
+
+/// Fills `ws.alpha` with the kernel-sum density ratio of every particle at its position.
+pub fn density_ratio(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
+    let k = &cfg.kernel;
+    let w0 = k.w(0.0);
+    ws.alpha.resize(ps.len(), 0.0);
+    ws.alpha.par_iter_mut().enumerate().for_each(|(i, a)| {
+        let xi = ps.pos[i];
+        let s: f64 = ws.nbr.of(i).iter().map(|&j| k.w(norm(sub(ps.pos[j as usize], xi))) * ps.vol[j as usize]).sum();
+        *a = (s + w0 * ps.vol[i]) / cfg.lattice_sum;
+    });
+}
+
+/// Flags the free-surface fluid particles into `ps.free_surface` and the clearly interior
+/// ones into `ws.interior`.
+pub fn identify(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
+    let n = ps.len();
+    let mut flags = std::mem::take(&mut ps.free_surface);
+    flags.resize(n, false);
+    {
+        let ps: &Particles = ps;
+        let ws: &Workspace = ws;
+        flags.par_iter_mut().enumerate().for_each(|(i, f)| {
+            *f = ps.kind[i] == Kind::Fluid
+                && match cfg.free_surface {
+                    FreeSurfaceMethod::FiveCondition { alpha, offcentre, sparse_count } => {
+                        five_condition(ps, ws, cfg, i, alpha, offcentre, sparse_count)
+                    }
+                    FreeSurfaceMethod::PositionDivergence { threshold } => position_divergence(ps, ws, cfg, i) < threshold,
+                };
+        });
+    }
+    ps.free_surface = flags;
+    ws.n_free_surface = ps.free_surface.iter().filter(|&&f| f).count();
+    // Clearly interior: fluid, not on the surface, no surface particle within the support.
+    let support = cfg.kernel.support();
+    ws.interior.resize(n, false);
+    let ps: &Particles = ps;
+    ws.interior.par_iter_mut().enumerate().for_each(|(i, int)| {
+        *int = ps.kind[i] == Kind::Fluid
+            && !ps.free_surface[i]
+            && !ws.nbr.of(i).iter().any(|&j| {
+                let j = j as usize;
+                ps.free_surface[j] && norm(sub(ps.pos[j], ps.pos[i])) < support
+            });
+    });
+}
+
+fn five_condition(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize, alpha0: f64, offcentre: f64, k: usize) -> bool {
+    let kern = &cfg.kernel;
+    let support = kern.support();
+    let xi = ps.pos[i];
+    let mut fluid_nbrs = 0usize;
+    let mut wsum = kern.w(0.0) * ps.vol[i];
+    let mut m = [0.0; 2];
+    for &j in ws.nbr.of(i) {
+        let j = j as usize;
+        let d = sub(ps.pos[j], xi);
+        let r = norm(d);
+        if r >= support {
+            continue;
+        }
+        if ps.kind[j] == Kind::Fluid {
+            fluid_nbrs += 1;
+        }
+        let w = kern.w(r) * ps.vol[j];
+        wsum += w;
+        m[0] += w * d[0];
+        m[1] += w * d[1];
+    }
+    // (a) no inner particle in the influence domain except i
+    if fluid_nbrs == 0 {
+        return true;
+    }
+    let a = ws.alpha[i];
+    let mlen = norm(m);
+    let f_a = mlen / (kern.h * wsum) > offcentre;
+    if !f_a && a > alpha0 {
+        return false; // none of (b)–(e) can hold
+    }
+    if mlen <= 1e-12 * kern.h * wsum {
+        return false; // perfectly centred: no direction to test
+    }
+    let nrm = [-m[0] / mlen, -m[1] / mlen];
+    let tau = [-nrm[1], nrm[0]];
+    let hm = cfg.dx;
+    let t = [xi[0] + hm * nrm[0], xi[1] + hm * nrm[1]];
+    let (mut num_b, mut num_c) = (0usize, 0usize);
+    let slab_half = 0.4 * support;
+    for &j in ws.nbr.of(i) {
+        let j = j as usize;
+        let xj = ps.pos[j];
+        let d = sub(xj, xi);
+        let r = norm(d);
+        // umbrella (Marrone et al. 2010)
+        let dt = sub(xj, t);
+        let in_b = if r >= std::f64::consts::SQRT_2 * hm {
+            norm(dt) < hm
+        } else {
+            dot(nrm, dt).abs() + dot(tau, dt).abs() < hm
+        };
+        if in_b {
+            num_b += 1;
+        }
+        // slab (MLPG_R)
+        let along = dot(nrm, d);
+        if along > 0.0 && along < support && dot(tau, d).abs() < slab_half {
+            num_c += 1;
+        }
+    }
+    let (f_b, f_c) = (num_b > 0, num_c > 0);
+    (a <= alpha0 && f_a)                    // (b)
+        || (a > alpha0 && f_a && !f_b)      // (c)
+        || (a > alpha0 && f_a && !f_c)      // (d)
+        || (a <= alpha0 && num_b <= k && num_c <= k) // (e)
+}
+
+/// ∇·r_i = −Σ_j V_j x_ij·∇_iW_ij; returns 0 for a particle without fluid neighbours.
+pub fn position_divergence(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize) -> f64 {
+    let xi = ps.pos[i];
+    let mut div = 0.0;
+    let mut fluid = false;
+    for &j in ws.nbr.of(i) {
+        let j = j as usize;
+        let d = sub(xi, ps.pos[j]);
+        let r = norm(d);
+        if r >= cfg.kernel.support() {
+            continue;
+        }
+        fluid |= ps.kind[j] == Kind::Fluid;
+        div -= ps.vol[j] * cfg.kernel.dw_over_r(r) * r * r;
+    }
+    if fluid { div } else { 0.0 }
+}

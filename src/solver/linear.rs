@@ -1,0 +1,383 @@
+//! Sparse linear solvers for the pressure equation, behind one interface.
+//!
+//! * [`Method::Bicgstab`]: BiCGSTAB (van der Vorst 1992, SIAM J. Sci. Stat. Comput. 13:631),
+//!   right-preconditioned with Jacobi or ILU(0) (Saad 2003, *Iterative Methods for Sparse
+//!   Linear Systems*, §10.3), warm-started from the caller's initial guess. Convergence is
+//!   judged on the true relative residual ‖b − Ax‖/‖b‖.
+//! * [`Method::Lu`]: faer's sparse LU with fill-reducing ordering (direct).
+//!
+//! A solve that does not reach its tolerance is an error carrying the iteration count and
+//! the residual reached, never a silent bad answer.
+
+use crate::case::{LinearSolverChoice, Preconditioner};
+use rayon::prelude::*;
+
+/// A square sparse matrix in compressed-row form, columns sorted within each row.
+#[derive(Debug, Clone, Default)]
+pub struct Csr {
+    pub n: usize,
+    pub row_ptr: Vec<usize>,
+    pub col: Vec<u32>,
+    pub val: Vec<f64>,
+}
+
+impl Csr {
+    pub fn clear(&mut self, n: usize) {
+        self.n = n;
+        self.row_ptr.clear();
+        self.row_ptr.push(0);
+        self.col.clear();
+        self.val.clear();
+    }
+
+    /// Appends a row from (column, value) pairs; duplicate columns are summed and columns
+    /// sorted. `scratch` is reordered.
+    pub fn push_row(&mut self, entries: &mut [(u32, f64)]) {
+        entries.sort_unstable_by_key(|e| e.0);
+        let mut last = u32::MAX;
+        for &(c, v) in entries.iter() {
+            if c == last {
+                *self.val.last_mut().unwrap() += v;
+            } else {
+                self.col.push(c);
+                self.val.push(v);
+                last = c;
+            }
+        }
+        self.row_ptr.push(self.col.len());
+    }
+
+    pub fn nnz(&self) -> usize {
+        self.col.len()
+    }
+
+    pub fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let r = self.row_ptr[i]..self.row_ptr[i + 1];
+        (&self.col[r.clone()], &self.val[r])
+    }
+
+    /// y = A x, in parallel over rows.
+    pub fn mul(&self, x: &[f64], y: &mut [f64]) {
+        y.par_iter_mut().enumerate().with_min_len(512).for_each(|(i, yi)| {
+            let (c, v) = self.row(i);
+            *yi = c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum();
+        });
+    }
+
+    pub fn diag(&self, i: usize) -> f64 {
+        let (c, v) = self.row(i);
+        c.binary_search(&(i as u32)).map(|k| v[k]).unwrap_or(0.0)
+    }
+}
+
+/// What a solve achieved.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct SolveStats {
+    pub iterations: usize,
+    /// Relative residual ‖b − Ax‖/‖b‖ of the returned solution.
+    pub residual: f64,
+}
+
+#[derive(Debug, Clone, Copy, thiserror::Error)]
+#[error("{method} did not converge: relative residual {residual:.3e} after {iterations} iterations")]
+pub struct SolveError {
+    pub method: &'static str,
+    pub iterations: usize,
+    pub residual: f64,
+}
+
+/// The configured solver with its reusable workspace.
+pub struct LinearSolver {
+    choice: LinearSolverChoice,
+    work: Vec<Vec<f64>>,
+    ilu: Csr,
+    ilu_diag: Vec<usize>,
+    inv_diag: Vec<f64>,
+}
+
+impl LinearSolver {
+    pub fn new(choice: LinearSolverChoice) -> Self {
+        Self { choice, work: Vec::new(), ilu: Csr::default(), ilu_diag: Vec::new(), inv_diag: Vec::new() }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self.choice {
+            LinearSolverChoice::Lu => "faer sparse LU",
+            LinearSolverChoice::Bicgstab { preconditioner: Preconditioner::Jacobi, .. } => "BiCGSTAB + Jacobi",
+            LinearSolverChoice::Bicgstab { preconditioner: Preconditioner::Ilu0, .. } => "BiCGSTAB + ILU(0)",
+        }
+    }
+
+    /// Solves A x = b; `x` holds the initial guess on entry.
+    pub fn solve(&mut self, a: &Csr, b: &[f64], x: &mut [f64]) -> Result<SolveStats, SolveError> {
+        match self.choice {
+            LinearSolverChoice::Lu => lu_solve(a, b, x),
+            LinearSolverChoice::Bicgstab { preconditioner, tolerance, max_iterations } => {
+                match preconditioner {
+                    Preconditioner::Jacobi => self.setup_jacobi(a),
+                    Preconditioner::Ilu0 => self.setup_ilu0(a),
+                }
+                self.bicgstab(a, b, x, preconditioner, tolerance, max_iterations)
+            }
+        }
+    }
+
+    /// Direct solve, used as a fallback when the iterative method fails.
+    pub fn solve_direct(a: &Csr, b: &[f64], x: &mut [f64]) -> Result<SolveStats, SolveError> {
+        lu_solve(a, b, x)
+    }
+
+    fn setup_jacobi(&mut self, a: &Csr) {
+        self.inv_diag.clear();
+        self.inv_diag.extend((0..a.n).map(|i| {
+            let d = a.diag(i);
+            if d != 0.0 { 1.0 / d } else { 1.0 }
+        }));
+    }
+
+    /// ILU(0): incomplete LU on the pattern of A (Saad 2003, Algorithm 10.4).
+    fn setup_ilu0(&mut self, a: &Csr) {
+        self.ilu.clone_from(a);
+        let m = &mut self.ilu;
+        self.ilu_diag.clear();
+        self.ilu_diag.extend((0..m.n).map(|i| {
+            let (c, _) = m.row(i);
+            m.row_ptr[i] + c.binary_search(&(i as u32)).expect("ILU(0) needs a stored diagonal")
+        }));
+        for i in 0..m.n {
+            let (start, end) = (m.row_ptr[i], m.row_ptr[i + 1]);
+            for kk in start..end {
+                let k = m.col[kk] as usize;
+                if k >= i {
+                    break;
+                }
+                let dk = m.val[self.ilu_diag[k]];
+                if dk == 0.0 {
+                    continue;
+                }
+                let lik = m.val[kk] / dk;
+                m.val[kk] = lik;
+                // row_i[j] -= lik * row_k[j] for j > k in both patterns (merge of sorted lists)
+                let (mut p, mut q) = (kk + 1, self.ilu_diag[k] + 1);
+                let qend = m.row_ptr[k + 1];
+                while p < end && q < qend {
+                    let (cp, cq) = (m.col[p], m.col[q]);
+                    if cp == cq {
+                        m.val[p] -= lik * m.val[q];
+                        p += 1;
+                        q += 1;
+                    } else if cp < cq {
+                        p += 1;
+                    } else {
+                        q += 1;
+                    }
+                }
+            }
+            if m.val[self.ilu_diag[i]] == 0.0 {
+                m.val[self.ilu_diag[i]] = 1e-30;
+            }
+        }
+    }
+
+    /// z = M⁻¹ r.
+    fn precondition(&self, kind: Preconditioner, r: &[f64], z: &mut [f64]) {
+        match kind {
+            Preconditioner::Jacobi => {
+                z.par_iter_mut().zip(r.par_iter()).zip(self.inv_diag.par_iter()).for_each(|((z, r), d)| *z = r * d);
+            }
+            Preconditioner::Ilu0 => {
+                let m = &self.ilu;
+                // forward: L y = r (unit lower)
+                for i in 0..m.n {
+                    let mut s = r[i];
+                    for kk in m.row_ptr[i]..self.ilu_diag[i] {
+                        s -= m.val[kk] * z[m.col[kk] as usize];
+                    }
+                    z[i] = s;
+                }
+                // backward: U z = y
+                for i in (0..m.n).rev() {
+                    let mut s = z[i];
+                    for kk in self.ilu_diag[i] + 1..m.row_ptr[i + 1] {
+                        s -= m.val[kk] * z[m.col[kk] as usize];
+                    }
+                    z[i] = s / m.val[self.ilu_diag[i]];
+                }
+            }
+        }
+    }
+
+    fn bicgstab(
+        &mut self,
+        a: &Csr,
+        b: &[f64],
+        x: &mut [f64],
+        pc: Preconditioner,
+        tol: f64,
+        max_it: usize,
+    ) -> Result<SolveStats, SolveError> {
+        let n = a.n;
+        self.work.resize_with(7, Vec::new);
+        for w in &mut self.work {
+            w.clear();
+            w.resize(n, 0.0);
+        }
+        let mut work = std::mem::take(&mut self.work);
+        let result = (|| {
+            let [r, r0, p, v, s, t, z] = &mut work[..] else { unreachable!() };
+            let bnorm = norm(b);
+            if bnorm == 0.0 {
+                x.iter_mut().for_each(|v| *v = 0.0);
+                return Ok(SolveStats { iterations: 0, residual: 0.0 });
+            }
+            a.mul(x, r);
+            r.par_iter_mut().zip(b.par_iter()).for_each(|(r, b)| *r = b - *r);
+            let mut res = norm(r) / bnorm;
+            if res <= tol {
+                return Ok(SolveStats { iterations: 0, residual: res });
+            }
+            r0.copy_from_slice(r);
+            let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
+            for it in 1..=max_it {
+                let rho_new = dot(r0, r);
+                if rho_new == 0.0 || !rho_new.is_finite() {
+                    return Err(SolveError { method: "BiCGSTAB", iterations: it, residual: res });
+                }
+                let beta = (rho_new / rho) * (alpha / omega);
+                rho = rho_new;
+                p.par_iter_mut().zip(r.par_iter()).zip(v.par_iter()).for_each(|((p, r), v)| *p = r + beta * (*p - omega * v));
+                self.precondition(pc, p, z);
+                a.mul(z, v);
+                alpha = rho / dot(r0, v);
+                // x += alpha z (z = M⁻¹p), s = r − alpha v
+                x.par_iter_mut().zip(z.par_iter()).for_each(|(x, z)| *x += alpha * z);
+                s.par_iter_mut().zip(r.par_iter()).zip(v.par_iter()).for_each(|((s, r), v)| *s = r - alpha * v);
+                res = norm(s) / bnorm;
+                if res <= tol {
+                    return Ok(SolveStats { iterations: it, residual: true_residual(a, b, x, t) });
+                }
+                self.precondition(pc, s, z);
+                a.mul(z, t);
+                let tt = dot(t, t);
+                omega = if tt > 0.0 { dot(t, s) / tt } else { 0.0 };
+                x.par_iter_mut().zip(z.par_iter()).for_each(|(x, z)| *x += omega * z);
+                r.par_iter_mut().zip(s.par_iter()).zip(t.par_iter()).for_each(|((r, s), t)| *r = s - omega * t);
+                res = norm(r) / bnorm;
+                if !res.is_finite() || omega == 0.0 {
+                    return Err(SolveError { method: "BiCGSTAB", iterations: it, residual: res });
+                }
+                if res <= tol {
+                    return Ok(SolveStats { iterations: it, residual: true_residual(a, b, x, t) });
+                }
+            }
+            Err(SolveError { method: "BiCGSTAB", iterations: max_it, residual: res })
+        })();
+        self.work = work;
+        result
+    }
+}
+
+fn true_residual(a: &Csr, b: &[f64], x: &[f64], tmp: &mut [f64]) -> f64 {
+    a.mul(x, tmp);
+    let num: f64 = tmp.par_iter().zip(b.par_iter()).map(|(ax, b)| (b - ax) * (b - ax)).sum::<f64>().sqrt();
+    num / norm(b)
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.par_iter().zip(b.par_iter()).with_min_len(4096).map(|(x, y)| x * y).sum()
+}
+
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+fn lu_solve(a: &Csr, b: &[f64], x: &mut [f64]) -> Result<SolveStats, SolveError> {
+    use faer::prelude::*;
+    use faer::sparse::{SparseColMat, Triplet};
+    let fail = |residual| SolveError { method: "faer sparse LU", iterations: 1, residual };
+    let mut trip = Vec::with_capacity(a.nnz());
+    for i in 0..a.n {
+        let (c, v) = a.row(i);
+        trip.extend(c.iter().zip(v).map(|(&j, &v)| Triplet::new(i, j as usize, v)));
+    }
+    let m = SparseColMat::<usize, f64>::try_new_from_triplets(a.n, a.n, &trip).map_err(|_| fail(f64::NAN))?;
+    let lu = m.sp_lu().map_err(|_| fail(f64::NAN))?;
+    let rhs = Mat::<f64>::from_fn(a.n, 1, |i, _| b[i]);
+    let sol = lu.solve(&rhs);
+    for (i, xi) in x.iter_mut().enumerate() {
+        *xi = sol[(i, 0)];
+    }
+    let mut tmp = vec![0.0; a.n];
+    let bn = norm(b);
+    let residual = if bn > 0.0 { true_residual(a, b, x, &mut tmp) } else { 0.0 };
+    if !residual.is_finite() || residual > 1e-6 {
+        return Err(fail(residual));
+    }
+    Ok(SolveStats { iterations: 1, residual })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A nonsymmetric, diagonally dominant 2D convection–diffusion matrix.
+    fn test_matrix(m: usize) -> Csr {
+        let n = m * m;
+        let mut a = Csr::default();
+        a.clear(n);
+        let mut row = Vec::new();
+        for j in 0..m {
+            for i in 0..m {
+                let k = (j * m + i) as u32;
+                row.clear();
+                row.push((k, -4.0));
+                if i > 0 { row.push((k - 1, 1.3)); }
+                if i + 1 < m { row.push((k + 1, 0.7)); }
+                if j > 0 { row.push((k - m as u32, 1.0)); }
+                if j + 1 < m { row.push((k + m as u32, 1.0)); }
+                a.push_row(&mut row);
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn all_methods_agree() {
+        let a = test_matrix(30);
+        let xs: Vec<f64> = (0..a.n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut b = vec![0.0; a.n];
+        a.mul(&xs, &mut b);
+        for pc in [Preconditioner::Jacobi, Preconditioner::Ilu0] {
+            let mut s = LinearSolver::new(LinearSolverChoice::Bicgstab { preconditioner: pc, tolerance: 1e-10, max_iterations: 2000 });
+            let mut x = vec![0.0; a.n];
+            let st = s.solve(&a, &b, &mut x).unwrap();
+            assert!(st.residual <= 1e-10, "{pc:?} {st:?}");
+            let err = x.iter().zip(&xs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(err < 1e-7, "{pc:?}: max error {err}");
+        }
+        let mut x = vec![0.0; a.n];
+        let st = LinearSolver::new(LinearSolverChoice::Lu).solve(&a, &b, &mut x).unwrap();
+        assert!(st.residual < 1e-12);
+        // ILU(0) needs far fewer iterations than Jacobi on the same system
+        let it = |pc| {
+            let mut x = vec![0.0; a.n];
+            LinearSolver::new(LinearSolverChoice::Bicgstab { preconditioner: pc, tolerance: 1e-10, max_iterations: 2000 })
+                .solve(&a, &b, &mut x)
+                .unwrap()
+                .iterations
+        };
+        assert!(it(Preconditioner::Ilu0) < it(Preconditioner::Jacobi));
+    }
+
+    #[test]
+    fn failure_is_an_error_with_the_residual() {
+        let a = test_matrix(30);
+        let b = vec![1.0; a.n];
+        let mut x = vec![0.0; a.n];
+        let e = LinearSolver::new(LinearSolverChoice::Bicgstab { preconditioner: Preconditioner::Jacobi, tolerance: 1e-14, max_iterations: 2 })
+            .solve(&a, &b, &mut x)
+            .unwrap_err();
+        assert_eq!(e.iterations, 2);
+        assert!(e.residual > 1e-14 && e.residual.is_finite());
+    }
+}

@@ -1,0 +1,149 @@
+//! The ISPH_R time step: a projection method (Chorin 1968; Shao & Lo 2003) whose pressure
+//! equation is the Rankine-source integral form of seed Eq. 3 (Ma 2005; Ma & Zhou 2009;
+//! Zheng, Ma & Duan 2014), assembled and solved every step.
+//!
+//! The step is a list of [`pipeline::Stage`]s built from the scene: only the effects the
+//! scene names are constructed. In order (METHOD.md §1.7):
+//!
+//! 1. neighbour search (cell-linked list) and the adaptive time step;
+//! 2. predictor u* = uⁿ + Δt g (+ Δt ν∇²uⁿ when viscosity is on);
+//! 3. kernel-sum density ratio and free-surface identification;
+//! 4. predicted density ρ* at r* = rⁿ + Δt u* (only when γ > 0);
+//! 5. assembly of the ISPH_R pressure equation ([`ppe`]) and its sparse solve ([`linear`]);
+//! 6. corrector uⁿ⁺¹ = u* − Δt ∇p/ρ, rⁿ⁺¹ = rⁿ + ½Δt(uⁿ + uⁿ⁺¹);
+//! 7. particle shifting (only when on), wall clamp, sanity checks.
+
+pub mod corrector;
+pub mod effects;
+pub mod free_surface;
+pub mod interp;
+pub mod linear;
+pub mod pipeline;
+pub mod ppe;
+
+use crate::case::{CentreTerm, FreeSurfaceMethod, Interpolation, Scene};
+use crate::kernel::Kernel;
+use crate::neighbors::{CellGrid, NeighborLists};
+use linear::{Csr, SolveStats};
+
+/// Numerical parameters of a run, derived once from the scene (SI units).
+#[derive(Debug, Clone)]
+pub struct Config {
+    pub kernel: Kernel,
+    /// Initial particle spacing Δx, m.
+    pub dx: f64,
+    /// Reference density ρ₀, kg/m³.
+    pub rho0: f64,
+    pub gravity: [f64; 2],
+    /// Rankine-source radius R_I, m.
+    pub r_i: f64,
+    /// Integration points M on the circle.
+    pub m_points: usize,
+    pub gamma: f64,
+    pub centre: CentreTerm,
+    pub interp: Interpolation,
+    pub free_surface: FreeSurfaceMethod,
+    /// Kernel sum of a fully supported particle on the initial lattice.
+    pub lattice_sum: f64,
+    /// Neighbour search radius: kernel support plus R_I, m.
+    pub search_radius: f64,
+    pub cfl: f64,
+    pub dt_max: f64,
+    pub dt_min: f64,
+    pub nu: Option<f64>,
+    /// Wall rows in the extrapolated (Adami 2012) form rather than the WLS normal derivative.
+    pub wall_extrapolated: bool,
+    /// Tank bounds [x0, x1, y0, y1], m: a fluid particle outside has escaped.
+    pub bounds: [f64; 4],
+}
+
+impl Config {
+    pub fn from_scene(scene: &Scene) -> Self {
+        let dx = scene.particles.spacing;
+        let kernel = Kernel::new(scene.particles.kernel, scene.particles.h_over_dx * dx);
+        let r_i = scene.pressure.rankine_radius * dx;
+        let b = scene.tank.bounds();
+        Self {
+            kernel,
+            dx,
+            rho0: scene.fluid.density,
+            gravity: scene.fluid.gravity,
+            r_i,
+            m_points: scene.pressure.integration_points,
+            gamma: scene.pressure.gamma,
+            centre: scene.pressure.centre_term,
+            interp: scene.pressure.interpolation,
+            free_surface: scene.pressure.free_surface,
+            lattice_sum: kernel.lattice_sum(dx),
+            search_radius: kernel.support() + r_i,
+            cfl: scene.time.cfl,
+            dt_max: scene.time.dt_max,
+            dt_min: scene.time.dt_min,
+            nu: scene.effects.viscosity.map(|v| v.nu),
+            bounds: [b.x[0], b.x[1], b.y[0], b.y[1]],
+            wall_extrapolated: scene.pressure.wall_condition == crate::case::WallCondition::Extrapolated,
+        }
+    }
+}
+
+/// Time of the step being taken.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Clock {
+    /// Time at the start of the step, s.
+    pub t: f64,
+    /// Step size, s.
+    pub dt: f64,
+    /// Number of this step (1 for the first).
+    pub step: u64,
+}
+
+/// Per-step scratch shared by the stages; sized once, reused every step.
+#[derive(Default)]
+pub struct Workspace {
+    pub grid: CellGrid,
+    pub nbr: NeighborLists,
+    /// Velocity at the start of the step, uⁿ, m/s.
+    pub v_old: Vec<[f64; 2]>,
+    /// Predicted velocity u* (walls and dummies: the wall velocity), m/s.
+    pub v_star: Vec<[f64; 2]>,
+    /// Kernel-sum density ratio at rⁿ (1 for a fully supported particle at rest).
+    pub alpha: Vec<f64>,
+    /// Kernel-sum density ratio at r* (only filled when γ > 0).
+    pub alpha_star: Vec<f64>,
+    /// Whether a fluid particle is clearly interior: not free surface and no free-surface
+    /// neighbour within the kernel support (its kernel sum is not truncated).
+    pub interior: Vec<bool>,
+    /// Velocity interpolated in the divergence term: u* for fluid, the fluid's u* extrapolated
+    /// to the wall for wall and dummy particles, m/s.
+    pub u_div: Vec<[f64; 2]>,
+    /// Neumann right-hand side n·∇p of each wall particle (0 when dry), Pa/m.
+    pub wall_dpdn: Vec<f64>,
+    /// Whether a wall particle has fluid within its kernel support.
+    pub wet: Vec<bool>,
+    pub matrix: Csr,
+    pub rhs: Vec<f64>,
+    pub solution: Vec<f64>,
+    pub rows: Vec<Vec<(u32, f64)>>,
+    pub solve: SolveStats,
+    /// Solves the iterative method failed and the direct fallback completed.
+    pub fallback_solves: u64,
+    /// Fluid particles on the free surface in this step.
+    pub n_free_surface: usize,
+    /// Fluid particles pushed back by the wall clamp in this step.
+    pub n_clamped: usize,
+}
+
+#[inline]
+pub(crate) fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+#[inline]
+pub(crate) fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+#[inline]
+pub(crate) fn norm(a: [f64; 2]) -> f64 {
+    dot(a, a).sqrt()
+}

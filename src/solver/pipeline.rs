@@ -1,0 +1,194 @@
+//! The step as an ordered list of stages built from the scene.
+//!
+//! "Off means absent": a stage exists only when the scene calls for it (viscosity, shifting,
+//! the predicted density when γ > 0, each sensor), so an effect the scene does not name has
+//! no code on the hot path. The pipeline lists its stages and accumulates the wall time spent
+//! in each.
+
+use super::effects::{self, DtLimit};
+use super::linear::{LinearSolver, SolveError};
+use super::{Clock, Config, Workspace, corrector, free_surface, ppe};
+use crate::case::{FreeSurfaceMethod, Scene};
+use crate::particles::{Kind, Particles};
+use std::time::{Duration, Instant};
+
+/// What went wrong inside a stage.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum StageFailure {
+    #[error("pressure solve failed ({0}); the direct fallback failed too ({1})")]
+    Solve(SolveError, SolveError),
+    #[error("non-finite {what} at particle {particle} ({kind:?}) at ({x:.4}, {y:.4}) m")]
+    NonFinite { what: &'static str, particle: usize, kind: Kind, x: f64, y: f64 },
+    #[error("fluid particle {particle} left the tank: at ({x:.4}, {y:.4}) m, tank is x ∈ [{x0}, {x1}], y ≥ {y0} m")]
+    Escaped { particle: usize, x: f64, y: f64, x0: f64, x1: f64, y0: f64 },
+}
+
+/// One stage of the step.
+pub trait Stage: Send {
+    /// Name as shown in listings and timings.
+    fn name(&self) -> String;
+    fn run(&mut self, ps: &mut Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) -> Result<(), StageFailure>;
+}
+
+/// A stage from a name and a closure.
+struct FnStage<F> {
+    name: String,
+    f: F,
+}
+
+impl<F> Stage for FnStage<F>
+where
+    F: FnMut(&mut Particles, &mut Workspace, &Config, &Clock) -> Result<(), StageFailure> + Send,
+{
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn run(&mut self, ps: &mut Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) -> Result<(), StageFailure> {
+        (self.f)(ps, ws, cfg, clock)
+    }
+}
+
+fn stage<F>(name: impl Into<String>, f: F) -> Box<dyn Stage>
+where
+    F: FnMut(&mut Particles, &mut Workspace, &Config, &Clock) -> Result<(), StageFailure> + Send + 'static,
+{
+    Box::new(FnStage { name: name.into(), f })
+}
+
+/// The ordered physics stages of one step, with their accumulated timings.
+pub struct Pipeline {
+    stages: Vec<Box<dyn Stage>>,
+    times: Vec<Duration>,
+}
+
+impl Pipeline {
+    /// Builds the stages the scene calls for.
+    pub fn build(scene: &Scene) -> Self {
+        let mut stages: Vec<Box<dyn Stage>> = Vec::new();
+        stages.push(stage("neighbour search (cell list)", |ps, ws, cfg, _| {
+            ws.grid.build(&ps.pos, cfg.search_radius);
+            ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
+            Ok(())
+        }));
+        stages.push(stage("predictor: gravity", |ps, ws, cfg, clock| {
+            effects::predict_gravity(ps, ws, cfg, clock);
+            Ok(())
+        }));
+        if let Some(v) = scene.effects.viscosity {
+            stages.push(stage("predictor: laminar viscosity (Morris 1997)", move |ps, ws, cfg, clock| {
+                effects::predict_viscosity(ps, ws, cfg, clock, v.nu);
+                Ok(())
+            }));
+        }
+        let fs_name = match scene.pressure.free_surface {
+            FreeSurfaceMethod::FiveCondition { .. } => "free surface: five-condition (Zheng, Duan & Ma 2012)",
+            FreeSurfaceMethod::PositionDivergence { .. } => "free surface: position divergence (Lee et al. 2008)",
+        };
+        stages.push(stage(fs_name, |ps, ws, cfg, _| {
+            free_surface::density_ratio(ps, ws, cfg);
+            free_surface::identify(ps, ws, cfg);
+            Ok(())
+        }));
+        stages.push(stage("wall conditions (seed Eq. 5)", |ps, ws, cfg, clock| {
+            ppe::wall_values(ps, ws, cfg, clock);
+            Ok(())
+        }));
+        if scene.pressure.gamma > 0.0 {
+            stages.push(stage("predicted density ρ*", |ps, ws, cfg, clock| {
+                ppe::predicted_density(ps, ws, cfg, clock);
+                Ok(())
+            }));
+        }
+        stages.push(stage("pressure assembly (ISPH_R, seed Eq. 3)", |ps, ws, cfg, clock| {
+            ppe::assemble(ps, ws, cfg, clock);
+            Ok(())
+        }));
+        let mut solver = LinearSolver::new(scene.solver);
+        stages.push(stage(format!("pressure solve ({})", solver.name()), move |ps, ws, _, _| {
+            ws.solution.clear();
+            ws.solution.extend_from_slice(&ps.p);
+            let Workspace { matrix, rhs, solution, .. } = ws;
+            ws.solve = match solver.solve(matrix, rhs, solution) {
+                Ok(s) => s,
+                Err(first) => {
+                    let s = LinearSolver::solve_direct(matrix, rhs, solution).map_err(|e| StageFailure::Solve(first, e))?;
+                    ws.fallback_solves += 1;
+                    s
+                }
+            };
+            ps.p.copy_from_slice(&ws.solution);
+            Ok(())
+        }));
+        if scene.pressure.smoothing {
+            stages.push(stage("pressure smoothing (MLS, MLPG_R)", |ps, ws, cfg, _| {
+                corrector::smooth_pressure(ps, ws, cfg);
+                Ok(())
+            }));
+        }
+        stages.push(stage("corrector", |ps, ws, cfg, clock| {
+            corrector::correct(ps, ws, cfg, clock);
+            Ok(())
+        }));
+        if let Some(s) = scene.effects.shifting {
+            stages.push(stage("particle shifting (Lind et al. 2012)", move |ps, ws, cfg, clock| {
+                effects::shift(ps, ws, cfg, clock, s.coefficient);
+                Ok(())
+            }));
+        }
+        stages.push(stage("wall clamp", |ps, ws, cfg, _| {
+            effects::wall_clamp(ps, ws, cfg);
+            Ok(())
+        }));
+        stages.push(stage("sanity checks", |ps, _, cfg, _| check(ps, cfg)));
+        let times = vec![Duration::ZERO; stages.len()];
+        Self { stages, times }
+    }
+
+    /// Names of the stages, in order.
+    pub fn stage_names(&self) -> Vec<String> {
+        self.stages.iter().map(|s| s.name()).collect()
+    }
+
+    /// (name, accumulated wall time) per stage.
+    pub fn timings(&self) -> Vec<(String, Duration)> {
+        self.stages.iter().map(|s| s.name()).zip(self.times.iter().copied()).collect()
+    }
+
+    /// Runs every stage once; on failure returns the failing stage's name and why.
+    pub fn run(&mut self, ps: &mut Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) -> Result<(), (String, StageFailure)> {
+        for (s, t) in self.stages.iter_mut().zip(self.times.iter_mut()) {
+            let start = Instant::now();
+            let r = s.run(ps, ws, cfg, clock);
+            *t += start.elapsed();
+            r.map_err(|e| (s.name(), e))?;
+        }
+        Ok(())
+    }
+}
+
+/// NaN guards and the escape check.
+fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
+    let [x0, x1, y0, _] = cfg.bounds;
+    for i in 0..ps.len() {
+        let (x, v, p) = (ps.pos[i], ps.vel[i], ps.p[i]);
+        let bad = |what| StageFailure::NonFinite { what, particle: i, kind: ps.kind[i], x: x[0], y: x[1] };
+        if !(x[0].is_finite() && x[1].is_finite()) {
+            return Err(bad("position"));
+        }
+        if !(v[0].is_finite() && v[1].is_finite()) {
+            return Err(bad("velocity"));
+        }
+        if !p.is_finite() {
+            return Err(bad("pressure"));
+        }
+        let tol = 1e-6 * ps.dx;
+        if ps.kind[i] == Kind::Fluid && (x[0] < x0 - tol || x[0] > x1 + tol || x[1] < y0 - tol) {
+            return Err(StageFailure::Escaped { particle: i, x: x[0], y: x[1], x0, x1, y0 });
+        }
+    }
+    Ok(())
+}
+
+pub use effects::time_step;
+/// Re-exported for reports.
+pub type Limit = DtLimit;

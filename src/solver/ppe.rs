@@ -1,0 +1,315 @@
+//! Assembly of the ISPH_R pressure equation (seed Eq. 3; Ma 2005; Ma & Zhou 2009; Zheng,
+//! Ma & Duan 2014), one row per particle.
+//!
+//! **Interior fluid particle I.** Multiplying ∇²p = f by the Rankine source
+//! φ = ln(r/R_I)/2π (which vanishes on the circle Γ_I of radius R_I) and integrating over the
+//! disc gives, with no derivative of p left (METHOD.md §1.2):
+//!
+//!   p̄_Γ − p_I = (1 − γ)(ρ/Δt) ∫_Ω u*·∇φ dΩ + γ (R_I²/4)(ρ₀ − ρ*_I)/Δt²,
+//!
+//! where p̄_Γ is the mean of p on Γ_I. The circle mean uses M equally spaced points
+//! x_k = x_I + R_I n_k (trapezoidal rule); p at x_k and u* at x_k come from the interpolant of
+//! [`super::interp`] over the neighbours; the domain integral uses the semi-analytical form
+//! (R_I/(2M)) Σ_k u*(x_k)·n_k (METHOD.md §1.3 item 5a, exact for u* linear on the disc). By
+//! default −p_I is also taken from the interpolant at x_I, as the MLPG_R code does, so that
+//! the interpolant's smoothing error cancels (METHOD.md §1.3 item 3). Rows are scaled by
+//! 4/R_I², so they read as a Laplacian: Σ_j c_Ij p_j with c_Ij = (4/R_I²)[(1/M)Σ_k φ_kj − φ_Ij].
+//! The density term is applied only where the kernel sum is not truncated (clearly interior
+//! particles), since a truncated sum near the surface would read as a spurious expansion.
+//!
+//! The velocity interpolated at the circle points is the fluid's u*; wall and dummy particles
+//! lend it the fluid's u* extrapolated to the wall (the Shepard average of the fluid around
+//! the wall particle), not the wall velocity: the wall enters through its Neumann row only,
+//! and a uniform u* has no divergence next to a wall.
+//!
+//! **Free-surface particle:** p = 0 (Dirichlet).
+//!
+//! **Wall particle w** (Ma & Zhou 2009 via seed Eq. 5): n·∇p = (ρ/Δt) n·(ũ* − U), with n the
+//! outward normal, ũ* the Shepard average of the fluid's u* around w and U the wall velocity.
+//! n·∇p is discretised by the weighted-least-squares gradient over the fluid and wall
+//! neighbours (MLPG_R `WEIGHTGRADF1_SHA`): n·∇p_w ≈ Σ_j g_j (p_j − p_w), g_j = ω_j nᵀA⁻¹x_jw,
+//! A = Σ_j ω_j x_jw x_jwᵀ. A wall particle with no fluid within the support is dry: p = 0.
+//!
+//! **Dummy particle d** behind wall particle w: p_d = p_w + ρ(g − a_w)·(x_d − x_w), the
+//! hydrostatic extrapolation of METHOD.md §3 (a); p_d = 0 behind a dry wall.
+//!
+//! All rows are scaled to units of Pa/m² so that one residual norm weighs them alike.
+
+use super::interp::weights;
+use super::{Clock, Config, Workspace, dot, norm, sub};
+use crate::case::CentreTerm;
+use crate::particles::{Kind, Particles};
+use rayon::prelude::*;
+
+/// Thread-local scratch for row assembly.
+#[derive(Default)]
+struct Scratch {
+    cand: Vec<u32>,
+    w: Vec<(u32, f64)>,
+    coef: Vec<f64>,
+}
+
+/// Fills `ws.alpha_star`: the kernel-sum density ratio at the predicted positions
+/// r* = rⁿ + Δt u*. Needs [`wall_values`] first.
+pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
+    let k = &cfg.kernel;
+    let dt = clock.dt;
+    // Walls and dummies move with the fluid's extrapolated u* here, as in the divergence
+    // term: the wall's own motion is the Neumann row's business, and a fluid layer falling
+    // onto a wall must not read as compressed twice.
+    let star = |i: usize| [ps.pos[i][0] + dt * ws.u_div[i][0], ps.pos[i][1] + dt * ws.u_div[i][1]];
+    let w0 = k.w(0.0);
+    let mut out = std::mem::take(&mut ws.alpha_star);
+    out.resize(ps.len(), 0.0);
+    out.par_iter_mut().enumerate().for_each(|(i, a)| {
+        if ps.kind[i] != Kind::Fluid {
+            *a = 1.0;
+            return;
+        }
+        let xi = star(i);
+        let s: f64 = ws.nbr.of(i).iter().map(|&j| k.w(norm(sub(star(j as usize), xi))) * ps.vol[j as usize]).sum();
+        *a = (s + w0 * ps.vol[i]) / cfg.lattice_sum;
+    });
+    ws.alpha_star = out;
+}
+
+/// Assembles the pressure system into `ws.matrix` and `ws.rhs`.
+pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
+    let n = ps.len();
+    let dt = clock.dt;
+    ws.rhs.resize(n, 0.0);
+    ws.rows.resize_with(n, Vec::new);
+    let mut rows = std::mem::take(&mut ws.rows);
+    let mut rhs = std::mem::take(&mut ws.rhs);
+    let ws_ref: &Workspace = ws;
+    let scale_dirichlet = 1.0 / (cfg.dx * cfg.dx);
+    rows.par_iter_mut().zip(rhs.par_iter_mut()).enumerate().for_each_init(Scratch::default, |sc, (i, (row, b))| {
+        row.clear();
+        match ps.kind[i] {
+            Kind::Fluid if ps.free_surface[i] => {
+                row.push((i as u32, scale_dirichlet));
+                *b = 0.0;
+            }
+            Kind::Fluid => *b = rankine_row(ps, ws_ref, cfg, dt, i, sc, row),
+            Kind::Wall => *b = wall_row(ps, ws_ref, cfg, i, row),
+            Kind::Dummy => {
+                let w = ps.parent[i] as usize;
+                row.push((i as u32, scale_dirichlet));
+                if ws_ref.wet[w] {
+                    row.push((w as u32, -scale_dirichlet));
+                    *b = scale_dirichlet * cfg.rho0 * dot(cfg.gravity, sub(ps.pos[i], ps.pos[w]));
+                } else {
+                    *b = 0.0;
+                }
+            }
+        }
+    });
+    let m = &mut ws.matrix;
+    m.clear(n);
+    for row in rows.iter_mut() {
+        m.push_row(row);
+    }
+    ws.rows = rows;
+    ws.rhs = rhs;
+}
+
+/// The scaled Rankine-source row of interior fluid particle `i`; returns its right-hand side.
+fn rankine_row(ps: &Particles, ws: &Workspace, cfg: &Config, dt: f64, i: usize, sc: &mut Scratch, row: &mut Vec<(u32, f64)>) -> f64 {
+    let Scratch { cand, w, coef } = sc;
+    cand.clear();
+    cand.push(i as u32);
+    cand.extend_from_slice(ws.nbr.of(i));
+    coef.clear();
+    coef.resize(cand.len(), 0.0);
+    let m = cfg.m_points;
+    let r = cfg.r_i;
+    let xi = ps.pos[i];
+    let inv_m = 1.0 / m as f64;
+    let mut div = 0.0;
+    for k in 0..m {
+        let th = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) * inv_m;
+        let nk = [th.cos(), th.sin()];
+        let xk = [xi[0] + r * nk[0], xi[1] + r * nk[1]];
+        if !weights(cfg.interp, &cfg.kernel, xk, cand, &ps.pos, &ps.vol, w) {
+            continue;
+        }
+        let mut u = [0.0; 2];
+        for &(s, wt) in w.iter() {
+            coef[s as usize] += wt * inv_m;
+            let v = ws.u_div[cand[s as usize] as usize];
+            u[0] += wt * v[0];
+            u[1] += wt * v[1];
+        }
+        div += dot(u, nk);
+    }
+    match cfg.centre {
+        CentreTerm::Interpolated => {
+            weights(cfg.interp, &cfg.kernel, xi, cand, &ps.pos, &ps.vol, w);
+            for &(s, wt) in w.iter() {
+                coef[s as usize] -= wt;
+            }
+        }
+        CentreTerm::Particle => coef[0] -= 1.0,
+    }
+    let scale = 4.0 / (r * r);
+    row.extend(cand.iter().zip(coef.iter()).filter(|(_, c)| **c != 0.0).map(|(&j, &c)| (j, c * scale)));
+    // (4/R²)(1−γ)(ρ/Δt)(R/(2M))Σ_k u*_k·n_k = (1−γ)(ρ/Δt)(2/(R M))Σ_k u*_k·n_k
+    let mut b = (1.0 - cfg.gamma) * (cfg.rho0 / dt) * 2.0 / (r * m as f64) * div;
+    if cfg.gamma > 0.0 && ws.interior[i] {
+        b += cfg.gamma * cfg.rho0 * (1.0 - ws.alpha_star[i]) / (dt * dt);
+    }
+    b
+}
+
+/// Computes each wall particle's wetness, the fluid's u* extrapolated to it (`ws.u_div`, also
+/// lent to its dummies) and its Neumann value (ρ/Δt) n·(ũ* − U) of seed Eq. 5.
+pub fn wall_values(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
+    let dt = clock.dt;
+    let n = ps.len();
+    let mut dpdn = std::mem::take(&mut ws.wall_dpdn);
+    let mut wet = std::mem::take(&mut ws.wet);
+    let mut u_div = std::mem::take(&mut ws.u_div);
+    dpdn.resize(n, 0.0);
+    wet.resize(n, false);
+    u_div.resize(n, [0.0; 2]);
+    let k = &cfg.kernel;
+    let support = k.support();
+    let ws_ref: &Workspace = ws;
+    dpdn.par_iter_mut().zip(wet.par_iter_mut()).zip(u_div.par_iter_mut()).enumerate().for_each(|(i, ((g, wt), ud))| {
+        *g = 0.0;
+        *wt = false;
+        *ud = ws_ref.v_star[i];
+        if ps.kind[i] != Kind::Wall {
+            return;
+        }
+        let xi = ps.pos[i];
+        let (mut s, mut u) = (0.0, [0.0; 2]);
+        let (mut nearest, mut nearest_fs) = (f64::INFINITY, false);
+        for &j in ws_ref.nbr.of(i) {
+            let j = j as usize;
+            if ps.kind[j] != Kind::Fluid {
+                continue;
+            }
+            let r = norm(sub(ps.pos[j], xi));
+            if r < support {
+                let w = k.w(r) * ps.vol[j];
+                s += w;
+                u[0] += w * ws_ref.v_star[j][0];
+                u[1] += w * ws_ref.v_star[j][1];
+                if r < nearest {
+                    nearest = r;
+                    nearest_fs = ps.free_surface[j];
+                }
+            }
+        }
+        // Wet when fluid is near and the nearest fluid particle is not on the free surface:
+        // a wall particle level with or above the water line is at atmospheric pressure
+        // (like the MLPG_R code's dry wall nodes); extrapolating the hydrostatic line above
+        // the surface would put suction on the wall there.
+        if s > 0.0 {
+            let uf = [u[0] / s, u[1] / s];
+            *ud = uf;
+            if !nearest_fs {
+                *wt = true;
+                *g = cfg.rho0 / dt * dot(ps.normal[i], sub(uf, ps.vel[i]));
+            }
+        }
+    });
+    // dummies carry their wall particle's extrapolated fluid velocity
+    let kind = &ps.kind;
+    let parent = &ps.parent;
+    for i in 0..n {
+        if kind[i] == Kind::Dummy {
+            u_div[i] = u_div[parent[i] as usize];
+        }
+    }
+    ws.wall_dpdn = dpdn;
+    ws.wet = wet;
+    ws.u_div = u_div;
+}
+
+/// The scaled Neumann row of wall particle `i`; returns its right-hand side.
+fn wall_row(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize, row: &mut Vec<(u32, f64)>) -> f64 {
+    let scale = -1.0 / cfg.dx;
+    if !ws.wet[i] {
+        row.push((i as u32, 1.0 / (cfg.dx * cfg.dx)));
+        return 0.0;
+    }
+    if cfg.wall_extrapolated {
+        return wall_row_extrapolated(ps, ws, cfg, i, row);
+    }
+    let k = &cfg.kernel;
+    let xi = ps.pos[i];
+    let nrm = ps.normal[i];
+    let (mut a00, mut a01, mut a11) = (0.0, 0.0, 0.0);
+    for &j in ws.nbr.of(i) {
+        let j = j as usize;
+        if ps.kind[j] == Kind::Dummy {
+            continue;
+        }
+        let d = sub(ps.pos[j], xi);
+        let w = k.w(norm(d));
+        a00 += w * d[0] * d[0];
+        a01 += w * d[0] * d[1];
+        a11 += w * d[1] * d[1];
+    }
+    let det = a00 * a11 - a01 * a01;
+    // nᵀA⁻¹ as a row vector
+    let q = [(a11 * nrm[0] - a01 * nrm[1]) / det, (a00 * nrm[1] - a01 * nrm[0]) / det];
+    let mut diag = 0.0;
+    for &j in ws.nbr.of(i) {
+        let j = j as usize;
+        if ps.kind[j] == Kind::Dummy {
+            continue;
+        }
+        let d = sub(ps.pos[j], xi);
+        let w = k.w(norm(d));
+        if w == 0.0 {
+            continue;
+        }
+        let g = w * dot(q, d);
+        row.push((j as u32, g * scale));
+        diag -= g;
+    }
+    row.push((i as u32, diag * scale));
+    ws.wall_dpdn[i] * scale
+}
+
+/// The Neumann condition of seed Eq. 5 in the extrapolated form of Adami, Hu & Adams (2012):
+/// p_w = Σ_f φ_wf [p_f + ρ g·(x_w − x_f)] + (Σ_f φ_wf d_wf)(ρ/Δt) n·(ũⁿ − U), with φ the Shepard
+/// weights of the fluid neighbours and d_wf = (x_w − x_f)·n. Its normal part is
+/// n·∇p = (ρ/Δt) n·(ũ* − U) (Eq. 5, with ũ* = ũⁿ + Δt g), its tangential part hydrostatic.
+/// The row has a unit diagonal and non-positive off-diagonals summing to −1.
+fn wall_row_extrapolated(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize, row: &mut Vec<(u32, f64)>) -> f64 {
+    let k = &cfg.kernel;
+    let xi = ps.pos[i];
+    let n = ps.normal[i];
+    let s2 = 1.0 / (cfg.dx * cfg.dx);
+    let (mut sum, mut hyd, mut dn) = (0.0, 0.0, 0.0);
+    let start = row.len();
+    for &j in ws.nbr.of(i) {
+        let j = j as usize;
+        if ps.kind[j] != Kind::Fluid {
+            continue;
+        }
+        let d = sub(xi, ps.pos[j]);
+        let w = k.w(norm(d)) * ps.vol[j];
+        if w == 0.0 {
+            continue;
+        }
+        sum += w;
+        hyd += w * cfg.rho0 * dot(cfg.gravity, d);
+        dn += w * dot(d, n);
+        row.push((j as u32, -w));
+    }
+    for e in &mut row[start..] {
+        e.1 *= s2 / sum;
+    }
+    row.push((i as u32, s2));
+    // (ρ/Δt) n·(ũ* − U) − ρ n·g = (ρ/Δt) n·(ũⁿ − U)
+    let dyn_part = ws.wall_dpdn[i] - cfg.rho0 * dot(n, cfg.gravity);
+    s2 * (hyd + dn * dyn_part) / sum
+}
+
+#[cfg(test)]
+mod tests;

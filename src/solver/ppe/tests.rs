@@ -1,0 +1,160 @@
+//! METHOD.md §8.1–8.3: the Rankine-source row on jittered particles.
+use super::*;
+use crate::case::{FreeSurfaceMethod, Interpolation, KernelKind};
+use crate::kernel::Kernel;
+use crate::neighbors::{CellGrid, NeighborLists};
+
+pub(crate) fn test_config(dx: f64, interp: Interpolation, centre: CentreTerm) -> Config {
+    let kernel = Kernel::new(KernelKind::WendlandC2, 1.3 * dx);
+    let r_i = 0.5 * dx;
+    Config {
+        kernel,
+        dx,
+        rho0: 1000.0,
+        gravity: [0.0, -9.81],
+        r_i,
+        m_points: 8,
+        gamma: 0.0,
+        centre,
+        interp,
+        free_surface: FreeSurfaceMethod::PositionDivergence { threshold: 1.5 },
+        lattice_sum: kernel.lattice_sum(dx),
+        search_radius: kernel.support() + r_i,
+        cfl: 0.2,
+        dt_max: 1e-3,
+        dt_min: 1e-9,
+        nu: None,
+        bounds: [-1.0, 2.0, -1.0, 2.0],
+        wall_extrapolated: false,
+    }
+}
+
+/// A jittered square lattice of fluid particles on [0, 1]², spacing dx, jitter ±0.2dx.
+fn cloud(dx: f64, seed: u64) -> Particles {
+    let mut s = seed;
+    let mut rnd = move || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let n = (0.3 / dx).round() as usize;
+    let mut ps = Particles { dx, ..Default::default() };
+    for j in 0..n {
+        for i in 0..n {
+            let p = [(i as f64 + 0.5) * dx + 0.4 * dx * rnd(), (j as f64 + 0.5) * dx + 0.4 * dx * rnd()];
+            let id = ps.len() as u32;
+            ps.push(Kind::Fluid, p, dx * dx, [0.0; 2], id);
+        }
+    }
+    ps
+}
+
+fn setup(ps: &Particles, cfg: &Config) -> Workspace {
+    let mut ws = Workspace::default();
+    ws.grid = CellGrid::default();
+    ws.grid.build(&ps.pos, cfg.search_radius);
+    ws.nbr = NeighborLists::default();
+    ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
+    ws.v_star = vec![[0.0; 2]; ps.len()];
+    ws.u_div = vec![[0.0; 2]; ps.len()];
+    ws.interior = vec![true; ps.len()];
+    ws.alpha_star = vec![1.0; ps.len()];
+    ws
+}
+
+/// Particle nearest the centre of the cloud.
+fn centre_particle(ps: &Particles) -> usize {
+    (0..ps.len())
+        .min_by(|&a, &b| norm(sub(ps.pos[a], [0.15, 0.15])).total_cmp(&norm(sub(ps.pos[b], [0.15, 0.15]))))
+        .unwrap()
+}
+
+fn apply_row(ps: &Particles, cfg: &Config, ws: &Workspace, i: usize, f: impl Fn([f64; 2]) -> f64) -> (f64, f64) {
+    let mut row = Vec::new();
+    let b = rankine_row(ps, ws, cfg, 1e-3, i, &mut Scratch::default(), &mut row);
+    (row.iter().map(|&(j, c)| c * f(ps.pos[j as usize])).sum(), b)
+}
+
+#[test]
+fn linear_pressure_gives_zero_row_on_jittered_particles() {
+    for seed in 1..5 {
+        let dx = 0.01;
+        let cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+        let ps = cloud(dx, seed);
+        let ws = setup(&ps, &cfg);
+        let i = centre_particle(&ps);
+        let (v, _) = apply_row(&ps, &cfg, &ws, i, |p| 1000.0 + 3.0e4 * p[0] - 7.0e4 * p[1]);
+        // round-off relative to the row's largest term (|c| ~ 1/dx², |p| ~ 1e4)
+        assert!(v.abs() < 1e-6 * 1e4 / (dx * dx), "seed {seed}: row of a linear field = {v}");
+        // constants too, in both centre-term variants
+        let cfg2 = test_config(dx, Interpolation::Mls, CentreTerm::Particle);
+        let (c, _) = apply_row(&ps, &cfg2, &ws, i, |_| 5.0);
+        assert!(c.abs() < 1e-6 / (dx * dx));
+    }
+}
+
+#[test]
+fn quadratic_pressure_row_converges_to_the_laplacian() {
+    // p = x² + y², ∇²p = 4. The error must fall as dx falls.
+    let mut errs = Vec::new();
+    for &dx in &[0.02, 0.01, 0.005] {
+        let cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+        let ps = cloud(dx, 11);
+        let ws = setup(&ps, &cfg);
+        // mean error over interior particles near the centre
+        let idx: Vec<usize> = (0..ps.len()).filter(|&i| norm(sub(ps.pos[i], [0.15, 0.15])) < 0.05).collect();
+        let e: f64 = idx.iter().map(|&i| (apply_row(&ps, &cfg, &ws, i, |p| p[0] * p[0] + p[1] * p[1]).0 - 4.0).abs()).sum::<f64>() / idx.len() as f64;
+        errs.push(e);
+    }
+    assert!(errs[2] < 0.5 * 4.0, "{errs:?}");
+    // exact on a perfect lattice would hide the test: jitter is on, so it is not exact
+    assert!(errs[0] > 1e-9, "{errs:?}");
+    // on regular (unjittered) particles the row is exact to round-off for a quadratic,
+    // because the MLS smoothing error cancels between circle and centre
+    let dx = 0.01;
+    let cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+    let mut ps = cloud(dx, 11);
+    let n = (0.3 / dx).round() as usize;
+    for j in 0..n {
+        for i in 0..n {
+            ps.pos[j * n + i] = [(i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx];
+        }
+    }
+    let ws = setup(&ps, &cfg);
+    let i = centre_particle(&ps);
+    let (v, _) = apply_row(&ps, &cfg, &ws, i, |p| p[0] * p[0] + p[1] * p[1]);
+    assert!((v - 4.0).abs() < 0.05, "regular lattice: {v}");
+    eprintln!("quadratic-row mean |error| at dx = 0.02, 0.01, 0.005 (jitter ±0.2dx): {errs:?}; lattice: {v}");
+}
+
+#[test]
+fn semi_analytic_divergence_term_is_exact_for_linear_velocity() {
+    let dx = 0.01;
+    let cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+    let ps = cloud(dx, 5);
+    let mut ws = setup(&ps, &cfg);
+    for (v, p) in ws.u_div.iter_mut().zip(&ps.pos) {
+        *v = [2.0 * p[0] + 0.3 * p[1], -0.5 * p[0] + 1.0 * p[1]];
+    }
+    let i = centre_particle(&ps);
+    let (_, b) = apply_row(&ps, &cfg, &ws, i, |_| 0.0);
+    // (ρ/Δt) ∇·u* = 1000/1e-3 * 3
+    let expect = 1000.0 / 1e-3 * 3.0;
+    assert!((b - expect).abs() < 1e-9 * expect, "{b} vs {expect}");
+}
+
+#[test]
+fn interior_rows_sum_to_zero() {
+    let dx = 0.01;
+    for interp in [Interpolation::Mls, Interpolation::Shepard] {
+        let cfg = test_config(dx, interp, CentreTerm::Interpolated);
+        let ps = cloud(dx, 3);
+        let ws = setup(&ps, &cfg);
+        let i = centre_particle(&ps);
+        let mut row = Vec::new();
+        rankine_row(&ps, &ws, &cfg, 1e-3, i, &mut Scratch::default(), &mut row);
+        let s: f64 = row.iter().map(|e| e.1).sum();
+        let big = row.iter().map(|e| e.1.abs()).fold(0.0, f64::max);
+        assert!(s.abs() < 1e-10 * big, "{interp:?}: row sum {s}, largest {big}");
+        assert!(row.len() > 20, "row has {} entries", row.len());
+    }
+}
