@@ -58,6 +58,7 @@ fn box_walls(ps: &mut Particles, length: f64, height: f64, dx: f64, layers: usiz
         };
         let w = ps.len() as u32;
         ps.push(Kind::Wall, [x, y0], vol, normal, w);
+        ps.surface_offset[w as usize] = 0.5 * sv;
         for l in 1..=layers {
             ps.push(Kind::Dummy, [x, y0 - l as f64 * sv], vol, normal, w);
         }
@@ -77,6 +78,7 @@ fn box_walls(ps: &mut Particles, length: f64, height: f64, dx: f64, layers: usiz
             let y = y0 + k as f64 * sv;
             let w = ps.len() as u32;
             ps.push(Kind::Wall, [x, y], vol, [nx, 0.0], w);
+            ps.surface_offset[w as usize] = 0.5 * sb;
             for l in 1..=layers {
                 ps.push(Kind::Dummy, [x + nx * l as f64 * sb, y], vol, [nx, 0.0], w);
             }

@@ -34,6 +34,9 @@ pub struct Particles {
     /// Outward unit normal of the boundary (wall particles and, copied, their dummies);
     /// zero for fluid.
     pub normal: Vec<[f64; 2]>,
+    /// For a wall particle, its distance behind the wall surface along the normal, m (the
+    /// water may come no closer to it); zero for others.
+    pub surface_offset: Vec<f64>,
     /// For a dummy, the index of its wall particle; for others, the particle itself.
     pub parent: Vec<u32>,
     /// Whether the particle was on the free surface in the last step (fluid only).
@@ -58,6 +61,7 @@ impl Particles {
         self.vol.push(vol);
         self.kind.push(kind);
         self.normal.push(normal);
+        self.surface_offset.push(0.0);
         self.parent.push(parent);
         self.free_surface.push(false);
     }

@@ -181,6 +181,7 @@ pub enum RawCentreTerm {
 #[serde(rename_all = "snake_case")]
 pub enum RawInterpolation {
     Mls,
+    MlsQuadratic,
     Shepard,
 }
 

@@ -110,6 +110,9 @@ pub enum CentreTerm {
 pub enum Interpolation {
     /// Moving least squares with a linear basis (first-order consistent).
     Mls,
+    /// Moving least squares with a quadratic basis (second-order consistent): the Rankine row
+    /// of a quadratic pressure is then exact, and the row converges to the Laplacian.
+    MlsQuadratic,
     /// Shepard-normalised kernel sum (zeroth-order consistent).
     Shepard,
 }

@@ -595,6 +595,7 @@ fn pressure(c: &mut Checker, p: Option<&RawPressure>) -> Option<PressureScheme> 
     let interpolation = match p.and_then(|p| p.interpolation) {
         None => d::INTERPOLATION,
         Some(RawInterpolation::Mls) => Interpolation::Mls,
+        Some(RawInterpolation::MlsQuadratic) => Interpolation::MlsQuadratic,
         Some(RawInterpolation::Shepard) => Interpolation::Shepard,
     };
     let free_surface = match p.and_then(|p| p.free_surface.as_ref()) {
@@ -1093,6 +1094,7 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
             }),
             interpolation: Some(match pressure.interpolation {
                 Interpolation::Mls => RawInterpolation::Mls,
+                Interpolation::MlsQuadratic => RawInterpolation::MlsQuadratic,
                 Interpolation::Shepard => RawInterpolation::Shepard,
             }),
             free_surface: Some(free_surface),

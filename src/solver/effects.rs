@@ -110,15 +110,13 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
 
 /// Keeps fluid particles in front of the wall surface (a position clamp in the spirit of the
 /// MLPG_R collision model, METHOD.md §1.5). Wall particles stand Δx/2 behind the wall surface
-/// (see [`crate::geometry`]); a fluid particle closer than `WALL_GAP`·Δx to its nearest wall
-/// particle, measured along the wall normal, is moved back to that distance and loses the
-/// part of its velocity (relative to the wall) that points into the wall.
+/// (see [`crate::geometry`]); a fluid particle closer than that to its nearest wall particle,
+/// measured along the wall normal, is moved back onto the surface and loses the part of its
+/// velocity (relative to the wall) that points into the wall.
 pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
-    const WALL_GAP: f64 = 0.5;
-    let gap = WALL_GAP * cfg.dx;
     let reach = 2.0 * cfg.dx;
-    let Particles { pos, vel, kind, normal, .. } = ps;
-    let (kind, normal) = (&*kind, &*normal);
+    let Particles { pos, vel, kind, normal, surface_offset, .. } = ps;
+    let (kind, normal, offset) = (&*kind, &*normal, &*surface_offset);
     let pos_snapshot: &mut [[f64; 2]] = pos;
     // Find each fluid particle's nearest wall particle (read-only pass), then clamp.
     let nearest: Vec<Option<usize>> = (0..pos_snapshot.len())
@@ -155,7 +153,8 @@ pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
             let Some(w) = nearest[i] else { return 0 };
             let (xw, uw) = wall_state[i];
             let n = normal[w];
-            let depth = -dot(sub(*x, xw), n); // distance in front of the wall
+            let depth = -dot(sub(*x, xw), n); // distance in front of the wall particle
+            let gap = offset[w];
             if depth >= gap {
                 return 0;
             }

@@ -36,7 +36,7 @@ pub fn weights(
         }
         out.push((slot as u32, w));
         sum += w;
-        if method == Interpolation::Mls {
+        if method != Interpolation::Shepard {
             let (a, b) = (dx * inv_h, dy * inv_h);
             m00 += w;
             m01 += w * a;
@@ -49,7 +49,10 @@ pub fn weights(
     if out.is_empty() {
         return false;
     }
-    if method == Interpolation::Mls {
+    if method == Interpolation::MlsQuadratic && quadratic(kernel, x, cand, pos, out) {
+        return true;
+    }
+    if method != Interpolation::Shepard {
         // c = M⁻¹ e₀ by the cofactors of the symmetric 3×3 matrix.
         let c00 = m11 * m22 - m12 * m12;
         let c01 = m02 * m12 - m01 * m22;
@@ -69,6 +72,35 @@ pub fn weights(
     }
     for (_, w) in out.iter_mut() {
         *w /= sum;
+    }
+    true
+}
+
+/// Quadratic-basis MLS: P = [1, a, b, a², ab, b²] with (a, b) = (x_j − x)/h; φ_j = ω_j (M⁻¹e₀)·P_j.
+/// Reproduces quadratic fields exactly. `out` holds (slot, ω_j) on entry; returns false (and
+/// leaves `out` untouched) when M is near singular.
+fn quadratic(kernel: &Kernel, x: [f64; 2], cand: &[u32], pos: &[[f64; 2]], out: &mut [(u32, f64)]) -> bool {
+    use nalgebra::{Matrix6, Vector6};
+    let inv_h = 1.0 / kernel.h;
+    let basis = |j: u32| {
+        let p = pos[cand[j as usize] as usize];
+        let (a, b) = ((p[0] - x[0]) * inv_h, (p[1] - x[1]) * inv_h);
+        Vector6::new(1.0, a, b, a * a, a * b, b * b)
+    };
+    let mut m = Matrix6::<f64>::zeros();
+    for &(s, w) in out.iter() {
+        let p = basis(s);
+        m += w * p * p.transpose();
+    }
+    let scale = m[(0, 0)];
+    let Some(chol) = (m / scale).cholesky() else { return false };
+    // reject ill-conditioned fits (one-sided or sparse supports): smallest pivot
+    if (0..6).map(|k| chol.l_dirty()[(k, k)]).fold(f64::INFINITY, f64::min) < 1e-3 {
+        return false;
+    }
+    let c = chol.solve(&Vector6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)) / scale;
+    for (s, w) in out.iter_mut() {
+        *w *= c.dot(&basis(*s));
     }
     true
 }

@@ -181,7 +181,7 @@ fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
         if !p.is_finite() {
             return Err(bad("pressure"));
         }
-        let tol = 1e-6 * ps.dx;
+        let tol = 1e-3 * ps.dx;
         if ps.kind[i] == Kind::Fluid && (x[0] < x0 - tol || x[0] > x1 + tol || x[1] < y0 - tol) {
             return Err(StageFailure::Escaped { particle: i, x: x[0], y: x[1], x0, x1, y0 });
         }

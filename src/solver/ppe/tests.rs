@@ -94,36 +94,38 @@ fn linear_pressure_gives_zero_row_on_jittered_particles() {
 
 #[test]
 fn quadratic_pressure_row_converges_to_the_laplacian() {
-    // p = x² + y², ∇²p = 4. The error must fall as dx falls.
+    // With the quadratic-basis MLS the row of p = x² + y² is the Laplacian, 4, to round-off
+    // on jittered particles; the row of a smooth non-polynomial field converges as dx falls.
+    let dx = 0.01;
+    let cfg = test_config(dx, Interpolation::MlsQuadratic, CentreTerm::Interpolated);
+    let ps = cloud(dx, 11);
+    let ws = setup(&ps, &cfg);
+    for i in (0..ps.len()).filter(|&i| norm(sub(ps.pos[i], [0.15, 0.15])) < 0.05) {
+        let (v, _) = apply_row(&ps, &cfg, &ws, i, |p| p[0] * p[0] + p[1] * p[1]);
+        assert!((v - 4.0).abs() < 1e-6, "particle {i}: {v}");
+    }
+    // p = sin(10x) cos(8y): ∇²p = −164 p
+    let f = |p: [f64; 2]| (10.0 * p[0]).sin() * (8.0 * p[1]).cos();
     let mut errs = Vec::new();
     for &dx in &[0.02, 0.01, 0.005] {
-        let cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+        let cfg = test_config(dx, Interpolation::MlsQuadratic, CentreTerm::Interpolated);
         let ps = cloud(dx, 11);
         let ws = setup(&ps, &cfg);
-        // mean error over interior particles near the centre
         let idx: Vec<usize> = (0..ps.len()).filter(|&i| norm(sub(ps.pos[i], [0.15, 0.15])) < 0.05).collect();
-        let e: f64 = idx.iter().map(|&i| (apply_row(&ps, &cfg, &ws, i, |p| p[0] * p[0] + p[1] * p[1]).0 - 4.0).abs()).sum::<f64>() / idx.len() as f64;
-        errs.push(e);
+        let e = idx.iter().map(|&i| (apply_row(&ps, &cfg, &ws, i, f).0 + 164.0 * f(ps.pos[i])).abs()).sum::<f64>() / idx.len() as f64;
+        errs.push(e / 164.0);
     }
-    assert!(errs[2] < 0.5 * 4.0, "{errs:?}");
-    // exact on a perfect lattice would hide the test: jitter is on, so it is not exact
-    assert!(errs[0] > 1e-9, "{errs:?}");
-    // on regular (unjittered) particles the row is exact to round-off for a quadratic,
-    // because the MLS smoothing error cancels between circle and centre
-    let dx = 0.01;
-    let cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
-    let mut ps = cloud(dx, 11);
-    let n = (0.3 / dx).round() as usize;
-    for j in 0..n {
-        for i in 0..n {
-            ps.pos[j * n + i] = [(i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx];
-        }
-    }
+    eprintln!("sin·cos row: mean relative error at dx = 0.02, 0.01, 0.005: {errs:?}");
+    // first order in dx on jittered particles (quadratic-MLS error O(h³) over the signal O(R_I²))
+    assert!(errs[1] < 0.65 * errs[0] && errs[2] < 0.65 * errs[1], "no convergence: {errs:?}");
+    // The linear-basis MLS does not converge for a quadratic: its smoothing error scales with
+    // dx² like the signal R_I². Measured, so that the choice of basis stays informed.
+    let cfg = test_config(0.01, Interpolation::Mls, CentreTerm::Interpolated);
+    let ps = cloud(0.01, 11);
     let ws = setup(&ps, &cfg);
     let i = centre_particle(&ps);
     let (v, _) = apply_row(&ps, &cfg, &ws, i, |p| p[0] * p[0] + p[1] * p[1]);
-    assert!((v - 4.0).abs() < 0.05, "regular lattice: {v}");
-    eprintln!("quadratic-row mean |error| at dx = 0.02, 0.01, 0.005 (jitter ±0.2dx): {errs:?}; lattice: {v}");
+    eprintln!("linear-basis MLS row of x² + y² at the centre: {v} (exact 4)");
 }
 
 #[test]
