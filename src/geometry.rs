@@ -11,9 +11,14 @@ use crate::particles::{Kind, Particles};
 /// Builds the particles of `scene` at t = 0 (fluid at rest, pressures zero).
 pub fn build(scene: &Scene) -> Particles {
     let dx = scene.particles.spacing;
-    let mut ps = Particles { dx, ..Default::default() };
+    let mut ps = Particles {
+        dx,
+        ..Default::default()
+    };
     match scene.tank {
-        Tank::Box { length, height } => box_walls(&mut ps, length, height, dx, scene.particles.boundary_layers),
+        Tank::Box { length, height } => {
+            box_walls(&mut ps, length, height, dx, scene.particles.boundary_layers)
+        }
     }
     for b in &scene.fluid_blocks {
         let (w, h) = (b.x[1] - b.x[0], b.y[1] - b.y[0]);
@@ -22,7 +27,10 @@ pub fn build(scene: &Scene) -> Particles {
         let (sx, sy) = (w / nx as f64, h / ny as f64);
         for j in 0..ny {
             for i in 0..nx {
-                let p = [b.x[0] + (i as f64 + 0.5) * sx, b.y[0] + (j as f64 + 0.5) * sy];
+                let p = [
+                    b.x[0] + (i as f64 + 0.5) * sx,
+                    b.y[0] + (j as f64 + 0.5) * sy,
+                ];
                 let id = ps.len() as u32;
                 ps.push(Kind::Fluid, p, sx * sy, [0.0; 2], id);
             }
@@ -67,7 +75,13 @@ fn box_walls(ps: &mut Particles, length: f64, height: f64, dx: f64, layers: usiz
             let side = if k == 0 { -1.0 } else { 1.0 };
             for i in 1..=layers {
                 for l in 0..=layers {
-                    ps.push(Kind::Dummy, [x + side * i as f64 * sb, y0 - l as f64 * sv], vol, normal, w);
+                    ps.push(
+                        Kind::Dummy,
+                        [x + side * i as f64 * sb, y0 - l as f64 * sv],
+                        vol,
+                        normal,
+                        w,
+                    );
                 }
             }
         }

@@ -114,7 +114,10 @@ mod tests {
     use super::*;
 
     fn kernels() -> [Kernel; 2] {
-        [Kernel::new(KernelKind::WendlandC2, 0.013), Kernel::new(KernelKind::CubicSpline, 0.013)]
+        [
+            Kernel::new(KernelKind::WendlandC2, 0.013),
+            Kernel::new(KernelKind::CubicSpline, 0.013),
+        ]
     }
 
     #[test]
@@ -123,7 +126,10 @@ mod tests {
             // radial quadrature: ∫ W 2πr dr
             let n = 20000;
             let dr = k.support() / n as f64;
-            let s: f64 = (0..n).map(|i| (i as f64 + 0.5) * dr).map(|r| k.w(r) * 2.0 * PI * r * dr).sum();
+            let s: f64 = (0..n)
+                .map(|i| (i as f64 + 0.5) * dr)
+                .map(|r| k.w(r) * 2.0 * PI * r * dr)
+                .sum();
             assert!((s - 1.0).abs() < 1e-6, "{:?}: ∫W = {s}", k.kind);
             // lattice sum close to one for h/dx = 1.3
             let ls = k.lattice_sum(k.h / 1.3);
@@ -138,7 +144,11 @@ mod tests {
                 let e = 1e-7;
                 let fd = (k.w(r + e) - k.w(r - e)) / (2.0 * e);
                 let an = k.dw_over_r(r) * r;
-                assert!((fd - an).abs() < 1e-5 * k.w(0.0) / k.h, "{:?} r={r}: {fd} vs {an}", k.kind);
+                assert!(
+                    (fd - an).abs() < 1e-5 * k.w(0.0) / k.h,
+                    "{:?} r={r}: {fd} vs {an}",
+                    k.kind
+                );
             }
             assert_eq!(k.w(k.support()), 0.0);
             assert_eq!(k.grad([k.support() * 1.01, 0.0]), [0.0, 0.0]);

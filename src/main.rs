@@ -11,7 +11,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "isph-r", version, about = "A 2D numerical wave tank: incompressible SPH with the Rankine-source pressure equation (ISPH_R)")]
+#[command(
+    name = "isph-r",
+    version,
+    about = "A 2D numerical wave tank: incompressible SPH with the Rankine-source pressure equation (ISPH_R)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -49,7 +53,12 @@ fn main() -> ExitCode {
                 print!("{}", case::resolved_toml(&scene));
                 let sim = Simulation::new(scene);
                 let ps = sim.particles();
-                println!("\n# particles: {} fluid, {} wall, {} dummy", ps.count(Kind::Fluid), ps.count(Kind::Wall), ps.count(Kind::Dummy));
+                println!(
+                    "\n# particles: {} fluid, {} wall, {} dummy",
+                    ps.count(Kind::Fluid),
+                    ps.count(Kind::Wall),
+                    ps.count(Kind::Dummy)
+                );
                 println!("# stages of a step:");
                 for s in sim.stage_names() {
                     println!("#   {s}");
@@ -61,7 +70,12 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
-        Command::Run { case, out, set, quiet } => run(case, out, set, quiet),
+        Command::Run {
+            case,
+            out,
+            set,
+            quiet,
+        } => run(case, out, set, quiet),
     }
 }
 
@@ -95,8 +109,15 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
             return ExitCode::from(1);
         }
     };
-    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(1000) };
-    bar.set_style(ProgressStyle::with_template("{bar:40} t = {msg} [{elapsed_precise} < {eta_precise}]").unwrap());
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(1000)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} t = {msg} [{elapsed_precise} < {eta_precise}]")
+            .unwrap(),
+    );
     let start = Instant::now();
     let mut io_error = None;
     let mut last_decile = 0;
@@ -109,19 +130,30 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
             let frac = sim.time() / end;
             bar.set_position((frac * 1000.0) as u64);
             let sps = sim.steps() as f64 / start.elapsed().as_secs_f64();
-            bar.set_message(format!("{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s", sim.time(), r.step, r.dt, r.solver_iterations));
+            bar.set_message(format!(
+                "{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s",
+                sim.time(),
+                r.step,
+                r.dt,
+                r.solver_iterations
+            ));
             if quiet && (frac * 10.0) as u32 > last_decile {
                 last_decile = (frac * 10.0) as u32;
-                eprintln!("  t = {:.4} s ({:.0} %), step {}, {sps:.1} steps/s", sim.time(), frac * 100.0, r.step);
+                eprintln!(
+                    "  t = {:.4} s ({:.0} %), step {}, {sps:.1} steps/s",
+                    sim.time(),
+                    frac * 100.0,
+                    r.step
+                );
             }
         });
         if result.is_err() {
             break;
         }
-        if target < end || snapshots.contains(&end) {
-            if let Err(e) = rec.snapshot(&sim) {
-                eprintln!("warning: snapshot at t = {target}: {e}");
-            }
+        if (target < end || snapshots.contains(&end))
+            && let Err(e) = rec.snapshot(&sim)
+        {
+            eprintln!("warning: snapshot at t = {target}: {e}");
         }
     }
     bar.finish_and_clear();
@@ -130,9 +162,21 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
     if let Err(e) = &result {
         eprintln!("error: {e}");
         let path = rec.dir().join("last_good_state.png");
-        let _ = isph_r::output::draw_snapshot(sim.particles(), sim.scene(), &format!("last good state, t = {:.5} s", sim.time()), &path);
-        let _ = isph_r::output::write_particles_csv(sim.particles(), &rec.dir().join("last_good_state.csv"));
-        eprintln!("the last good state (t = {:.6} s) is in {}", sim.time(), rec.dir().join("last_good_state.csv").display());
+        let _ = isph_r::output::draw_snapshot(
+            sim.particles(),
+            sim.scene(),
+            &format!("last good state, t = {:.5} s", sim.time()),
+            &path,
+        );
+        let _ = isph_r::output::write_particles_csv(
+            sim.particles(),
+            &rec.dir().join("last_good_state.csv"),
+        );
+        eprintln!(
+            "the last good state (t = {:.6} s) is in {}",
+            sim.time(),
+            rec.dir().join("last_good_state.csv").display()
+        );
     }
     if let Some(e) = io_error {
         eprintln!("error writing sensors.csv: {e}");
@@ -141,16 +185,28 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
         Ok(s) => {
             eprintln!(
                 "{} steps to t = {:.4} s in {:.1} s ({:.0} particle-steps/s); solver iterations mean {:.1}, max {}",
-                s.steps, s.simulated_time, s.wall_time, s.particle_steps_per_second, s.solver.mean_iterations, s.solver.max_iterations
+                s.steps,
+                s.simulated_time,
+                s.wall_time,
+                s.particle_steps_per_second,
+                s.solver.mean_iterations,
+                s.solver.max_iterations
             );
             for ss in &s.sensors {
                 if let Some(c) = ss.reference {
-                    eprintln!("  {}: max |error| against reference {:.4} {} over {} points", ss.name, c.max_abs_error, ss.unit, c.points);
+                    eprintln!(
+                        "  {}: max |error| against reference {:.4} {} over {} points",
+                        ss.name, c.max_abs_error, ss.unit, c.points
+                    );
                 }
             }
             eprintln!("wrote {}", dir.display());
         }
         Err(e) => eprintln!("error writing results: {e}"),
     }
-    if result.is_err() { ExitCode::from(1) } else { ExitCode::SUCCESS }
+    if result.is_err() {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
 }

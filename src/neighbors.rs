@@ -81,7 +81,13 @@ impl CellGrid {
 
     /// Calls `f(j)` for every particle j with |x_j − p| < radius (radius ≤ the cell size).
     #[inline]
-    pub fn for_each_near(&self, pos: &[[f64; 2]], p: [f64; 2], radius: f64, mut f: impl FnMut(usize)) {
+    pub fn for_each_near(
+        &self,
+        pos: &[[f64; 2]],
+        p: [f64; 2],
+        radius: f64,
+        mut f: impl FnMut(usize),
+    ) {
         debug_assert!(radius <= self.cell * (1.0 + 1e-12));
         let r2 = radius * radius;
         let (cx, cy) = self.cell_coords(&p);
@@ -148,7 +154,9 @@ mod tests {
     fn cloud(n: usize, seed: u64) -> Vec<[f64; 2]> {
         let mut s = seed;
         let mut rnd = move || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         (0..n).map(|_| [rnd() * 1.3 - 0.2, rnd() * 0.7]).collect()

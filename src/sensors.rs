@@ -26,7 +26,11 @@ pub struct Sensor {
 
 impl Sensor {
     pub fn from_spec(s: &SensorSpec) -> Self {
-        Self { name: s.name.clone(), kind: s.kind, every: s.every }
+        Self {
+            name: s.name.clone(),
+            kind: s.kind,
+            every: s.every,
+        }
     }
 
     /// SI unit of the reading.
@@ -47,13 +51,21 @@ impl Sensor {
 
     /// Whether the sensor samples after step number `step` (1-based).
     pub fn due(&self, step: u64) -> bool {
-        step % self.every as u64 == 0
+        step.is_multiple_of(self.every as u64)
     }
 
     pub fn sample(&self, ps: &Particles, ws: &Workspace, cfg: &Config) -> f64 {
         let dx = cfg.dx;
         let connected = |i: usize| {
-            ws.nbr.of(i).iter().filter(|&&j| ps.kind[j as usize] == Kind::Fluid && norm(sub(ps.pos[j as usize], ps.pos[i])) < 1.5 * dx).count() >= 2
+            ws.nbr
+                .of(i)
+                .iter()
+                .filter(|&&j| {
+                    ps.kind[j as usize] == Kind::Fluid
+                        && norm(sub(ps.pos[j as usize], ps.pos[i])) < 1.5 * dx
+                })
+                .count()
+                >= 2
         };
         match self.kind {
             SensorKind::SurgeFront { origin_x } => {
@@ -82,16 +94,27 @@ impl Sensor {
 pub fn probe_pressure(ps: &Particles, ws: &Workspace, cfg: &Config, x: [f64; 2]) -> f64 {
     let mut cand = Vec::new();
     let mut wet = false;
-    ws.grid.for_each_near(&ps.pos, x, cfg.kernel.support(), |j| {
-        wet |= ps.kind[j] == Kind::Fluid;
-        cand.push(j as u32);
-    });
+    ws.grid
+        .for_each_near(&ps.pos, x, cfg.kernel.support(), |j| {
+            wet |= ps.kind[j] == Kind::Fluid;
+            cand.push(j as u32);
+        });
     if !wet {
         return 0.0;
     }
     let mut w = Vec::new();
-    if !weights(Interpolation::Mls, &cfg.kernel, x, &cand, &ps.pos, &ps.vol, &mut w) {
+    if !weights(
+        Interpolation::Mls,
+        &cfg.kernel,
+        x,
+        &cand,
+        &ps.pos,
+        &ps.vol,
+        &mut w,
+    ) {
         return 0.0;
     }
-    w.iter().map(|&(s, wt)| wt * ps.p[cand[s as usize] as usize]).sum()
+    w.iter()
+        .map(|&(s, wt)| wt * ps.p[cand[s as usize] as usize])
+        .sum()
 }

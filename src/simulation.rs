@@ -31,7 +31,9 @@ pub struct StepReport {
 
 /// A step that failed: where, when and why. The simulation keeps the last good state.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("step {step} (t = {time:.6} s → {target:.6} s, dt = {dt:.3e} s) failed in stage '{stage}': {failure}")]
+#[error(
+    "step {step} (t = {time:.6} s → {target:.6} s, dt = {dt:.3e} s) failed in stage '{stage}': {failure}"
+)]
 pub struct StepError {
     pub step: u64,
     /// Time at the start of the failed step, s.
@@ -39,7 +41,7 @@ pub struct StepError {
     pub target: f64,
     pub dt: f64,
     pub stage: String,
-    pub failure: StageFailure,
+    pub failure: Box<StageFailure>,
 }
 
 pub struct Simulation {
@@ -65,7 +67,19 @@ impl Simulation {
         let mut ws = Workspace::default();
         ws.grid.build(&ps.pos, cfg.search_radius);
         ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
-        Self { scene, cfg, last_good: ps.clone(), ps, ws, pipeline, sensors, sensor_time: Duration::ZERO, t: 0.0, step: 0, dt_prev: None }
+        Self {
+            scene,
+            cfg,
+            last_good: ps.clone(),
+            ps,
+            ws,
+            pipeline,
+            sensors,
+            sensor_time: Duration::ZERO,
+            t: 0.0,
+            step: 0,
+            dt_prev: None,
+        }
     }
 
     pub fn scene(&self) -> &Scene {
@@ -98,7 +112,11 @@ impl Simulation {
     /// Names of the stages of a step, physics then sensors.
     pub fn stage_names(&self) -> Vec<String> {
         let mut v = self.pipeline.stage_names();
-        v.extend(self.sensors.iter().map(|s| format!("sensor {} ({})", s.name, s.label())));
+        v.extend(
+            self.sensors
+                .iter()
+                .map(|s| format!("sensor {} ({})", s.name, s.label())),
+        );
         v
     }
 
@@ -116,26 +134,57 @@ impl Simulation {
     pub fn step_towards(&mut self, t_target: f64) -> Result<StepReport, StepError> {
         let start = Instant::now();
         let (dt, dt_limit) = time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
-        let clock = Clock { t: self.t, dt, step: self.step + 1 };
+        let clock = Clock {
+            t: self.t,
+            dt,
+            step: self.step + 1,
+        };
         self.last_good.clone_from(&self.ps);
-        let fail = |stage: String, failure| StepError { step: clock.step, time: clock.t, target: clock.t + dt, dt, stage, failure };
+        let fail = |stage: String, failure: StageFailure| StepError {
+            step: clock.step,
+            time: clock.t,
+            target: clock.t + dt,
+            dt,
+            stage,
+            failure: Box::new(failure),
+        };
         if dt < self.cfg.dt_min && dt_limit != DtLimit::Target {
             return Err(fail(
                 "time step".into(),
-                StageFailure::NonFinite { what: "time step (below dt_min)", particle: 0, kind: crate::particles::Kind::Fluid, x: dt, y: self.cfg.dt_min },
+                StageFailure::NonFinite {
+                    what: "time step (below dt_min)",
+                    particle: 0,
+                    kind: crate::particles::Kind::Fluid,
+                    x: dt,
+                    y: self.cfg.dt_min,
+                },
             ));
         }
-        if let Err((stage, failure)) = self.pipeline.run(&mut self.ps, &mut self.ws, &self.cfg, &clock) {
+        if let Err((stage, failure)) =
+            self.pipeline
+                .run(&mut self.ps, &mut self.ws, &self.cfg, &clock)
+        {
             std::mem::swap(&mut self.ps, &mut self.last_good);
             return Err(fail(stage, failure));
         }
-        self.t = if dt_limit == DtLimit::Target { t_target } else { self.t + dt };
+        self.t = if dt_limit == DtLimit::Target {
+            t_target
+        } else {
+            self.t + dt
+        };
         self.step += 1;
         if dt_limit != DtLimit::Target {
             self.dt_prev = Some(dt);
         }
         let s0 = Instant::now();
-        let readings = self.sensors.iter().map(|s| s.due(self.step).then(|| s.sample(&self.ps, &self.ws, &self.cfg))).collect();
+        let readings = self
+            .sensors
+            .iter()
+            .map(|s| {
+                s.due(self.step)
+                    .then(|| s.sample(&self.ps, &self.ws, &self.cfg))
+            })
+            .collect();
         self.sensor_time += s0.elapsed();
         Ok(StepReport {
             step: self.step,
@@ -152,7 +201,11 @@ impl Simulation {
     }
 
     /// Advances to `t_end`, calling `observe` after every step.
-    pub fn run_until(&mut self, t_end: f64, mut observe: impl FnMut(&Simulation, &StepReport)) -> Result<(), StepError> {
+    pub fn run_until(
+        &mut self,
+        t_end: f64,
+        mut observe: impl FnMut(&Simulation, &StepReport),
+    ) -> Result<(), StepError> {
         while self.t < t_end - 1e-12 {
             let r = self.step_towards(t_end)?;
             observe(self, &r);

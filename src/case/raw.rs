@@ -94,8 +94,8 @@
 //! boundary layers); sensors inside the tank; sensor names unique; snapshots within the run.
 //! Every float must be finite.
 
-use serde::{Deserialize, Serialize};
 pub use super::scene::WallCondition;
+use serde::{Deserialize, Serialize};
 
 /// A whole case file.
 #[derive(Debug, Clone, Deserialize, Serialize)]

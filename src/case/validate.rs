@@ -610,7 +610,9 @@ fn pressure(c: &mut Checker, p: Option<&RawPressure>) -> Option<PressureScheme> 
         interpolation,
         free_surface: free_surface?,
         smoothing: p.and_then(|p| p.smoothing).unwrap_or(d::PRESSURE_SMOOTHING),
-        wall_condition: p.and_then(|p| p.wall_condition).unwrap_or(d::WALL_CONDITION),
+        wall_condition: p
+            .and_then(|p| p.wall_condition)
+            .unwrap_or(d::WALL_CONDITION),
     })
 }
 

@@ -47,7 +47,10 @@ impl RunRecorder {
             write!(csv, ",{n}")?;
         }
         writeln!(csv)?;
-        std::fs::write(dir.join("case.resolved.toml"), case::resolved_toml(sim.scene()))?;
+        std::fs::write(
+            dir.join("case.resolved.toml"),
+            case::resolved_toml(sim.scene()),
+        )?;
         Ok(Self {
             dir: dir.to_path_buf(),
             csv,
@@ -55,7 +58,10 @@ impl RunRecorder {
             names,
             units,
             rows_since_flush: 0,
-            stats: Stats { dt_min: f64::INFINITY, ..Default::default() },
+            stats: Stats {
+                dt_min: f64::INFINITY,
+                ..Default::default()
+            },
         })
     }
 
@@ -99,21 +105,42 @@ impl RunRecorder {
     /// Draws the particles coloured by pressure into `snapshot_<t>s.png`.
     pub fn snapshot(&self, sim: &Simulation) -> std::io::Result<PathBuf> {
         let path = self.dir.join(format!("snapshot_{:.3}s.png", sim.time()));
-        draw_snapshot(sim.particles(), sim.scene(), &format!("{} at t = {:.3} s", sim.scene().name, sim.time()), &path)?;
+        draw_snapshot(
+            sim.particles(),
+            sim.scene(),
+            &format!("{} at t = {:.3} s", sim.scene().name, sim.time()),
+            &path,
+        )?;
         Ok(path)
     }
 
     /// Writes the plots and `summary.json`; returns the summary.
-    pub fn finish(mut self, sim: &Simulation, wall_time: f64, error: Option<String>) -> std::io::Result<Summary> {
+    pub fn finish(
+        mut self,
+        sim: &Simulation,
+        wall_time: f64,
+        error: Option<String>,
+    ) -> std::io::Result<Summary> {
         self.csv.flush()?;
         let scene = sim.scene();
         let mut sensors = Vec::new();
         for (k, name) in self.names.iter().enumerate() {
             let spec = &scene.sensors[k];
             let series = &self.series[k];
-            let (t_max, v_max) = series.iter().copied().fold((f64::NAN, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a });
-            let mut fig = Figure::new(&format!("{}: {} ({})", scene.name, name, sim.sensors()[k].label()), "t (s)", &format!("{name} ({})", self.units[k]))
-                .line("isph-r", series);
+            let (t_max, v_max) =
+                series
+                    .iter()
+                    .copied()
+                    .fold(
+                        (f64::NAN, f64::NEG_INFINITY),
+                        |a, b| if b.1 > a.1 { b } else { a },
+                    );
+            let mut fig = Figure::new(
+                &format!("{}: {} ({})", scene.name, name, sim.sensors()[k].label()),
+                "t (s)",
+                &format!("{name} ({})", self.units[k]),
+            )
+            .line("isph-r", series);
             let mut comparison = None;
             if let Some(r) = &spec.reference {
                 match reference::load(r) {
@@ -140,7 +167,12 @@ impl RunRecorder {
         let summary = Summary {
             case: scene.name.clone(),
             error,
-            particles: Counts { fluid: ps.count(Kind::Fluid), wall: ps.count(Kind::Wall), dummy: ps.count(Kind::Dummy), total },
+            particles: Counts {
+                fluid: ps.count(Kind::Fluid),
+                wall: ps.count(Kind::Wall),
+                dummy: ps.count(Kind::Dummy),
+                total,
+            },
             steps: s.steps,
             simulated_time: sim.time(),
             wall_time,
@@ -157,7 +189,14 @@ impl RunRecorder {
             max_free_surface_particles: s.free_surface_max,
             clamped_particle_steps: s.clamped_sum,
             fluid_area_change: ps.fluid_area() / initial_area(scene) - 1.0,
-            stages: sim.stage_timings().into_iter().map(|(n, d)| StageTime { stage: n, seconds: d.as_secs_f64() }).collect(),
+            stages: sim
+                .stage_timings()
+                .into_iter()
+                .map(|(n, d)| StageTime {
+                    stage: n,
+                    seconds: d.as_secs_f64(),
+                })
+                .collect(),
             sensors,
         };
         let mut f = BufWriter::new(File::create(self.dir.join("summary.json"))?);
@@ -169,11 +208,20 @@ impl RunRecorder {
 }
 
 fn initial_area(scene: &Scene) -> f64 {
-    scene.fluid_blocks.iter().map(|b| (b.x[1] - b.x[0]) * (b.y[1] - b.y[0])).sum()
+    scene
+        .fluid_blocks
+        .iter()
+        .map(|b| (b.x[1] - b.x[0]) * (b.y[1] - b.y[0]))
+        .sum()
 }
 
 /// Particles coloured by pressure, walls and dummies in grey.
-pub fn draw_snapshot(ps: &Particles, scene: &Scene, title: &str, path: &Path) -> std::io::Result<()> {
+pub fn draw_snapshot(
+    ps: &Particles,
+    scene: &Scene,
+    title: &str,
+    path: &Path,
+) -> std::io::Result<()> {
     let x: Vec<f64> = ps.pos.iter().map(|p| p[0]).collect();
     let y: Vec<f64> = ps.pos.iter().map(|p| p[1]).collect();
     let grey: Vec<bool> = ps.kind.iter().map(|&k| k != Kind::Fluid).collect();
@@ -264,7 +312,16 @@ pub fn write_particles_csv(ps: &Particles, path: &Path) -> std::io::Result<()> {
             Kind::Wall => "wall",
             Kind::Dummy => "dummy",
         };
-        writeln!(f, "{k},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{}", ps.pos[i][0], ps.pos[i][1], ps.vel[i][0], ps.vel[i][1], ps.p[i], ps.free_surface[i] as u8)?;
+        writeln!(
+            f,
+            "{k},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{}",
+            ps.pos[i][0],
+            ps.pos[i][1],
+            ps.vel[i][0],
+            ps.vel[i][1],
+            ps.p[i],
+            ps.free_surface[i] as u8
+        )?;
     }
     f.flush()
 }

@@ -11,8 +11,21 @@ use crate::neighbors::NeighborLists;
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
+/// Smallest det B for which the correction is applied (on a full lattice det B = 1, on a flat
+/// surface ≈ 0.5). Below it (splash) B⁻¹ would amplify the noise of a sparse neighbourhood and
+/// the plain sum is used. 0.25 made single splash particles in the dam break calmer but broke
+/// the hydrostatic tank's top corners (blow-up at 1.4 s, measured), so it stays at 0.05.
+const GRADIENT_CORRECTION_MIN_DET: f64 = 0.05;
+
 /// Corrected SPH gradient of the field `f` at particle i over its neighbours.
-pub fn gradient(pos: &[[f64; 2]], vol: &[f64], nbr: &NeighborLists, cfg: &Config, i: usize, f: &[f64]) -> [f64; 2] {
+pub fn gradient(
+    pos: &[[f64; 2]],
+    vol: &[f64],
+    nbr: &NeighborLists,
+    cfg: &Config,
+    i: usize,
+    f: &[f64],
+) -> [f64; 2] {
     let k = &cfg.kernel;
     let xi = pos[i];
     let (mut b00, mut b01, mut b10, mut b11) = (0.0, 0.0, 0.0, 0.0);
@@ -35,14 +48,27 @@ pub fn gradient(pos: &[[f64; 2]], vol: &[f64], nbr: &NeighborLists, cfg: &Config
         b11 -= gw[1] * d[1];
     }
     let det = b00 * b11 - b01 * b10;
-    // On a full lattice B = I (det 1); below 0.05 the correction would amplify noise.
-    if det.abs() > 0.05 { [(b11 * g[0] - b01 * g[1]) / det, (-b10 * g[0] + b00 * g[1]) / det] } else { g }
+    if det > GRADIENT_CORRECTION_MIN_DET {
+        [
+            (b11 * g[0] - b01 * g[1]) / det,
+            (-b10 * g[0] + b00 * g[1]) / det,
+        ]
+    } else {
+        g
+    }
 }
 
 /// Applies the pressure correction to the fluid velocities, then moves the fluid particles.
 pub fn correct(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock) {
     let dt = clock.dt;
-    let Particles { pos, vel, p, vol, kind, .. } = ps;
+    let Particles {
+        pos,
+        vel,
+        p,
+        vol,
+        kind,
+        ..
+    } = ps;
     let (pos_r, p, vol, kind) = (&*pos, &*p, &*vol, &*kind);
     vel.par_iter_mut().enumerate().for_each(|(i, v)| {
         if kind[i] == Kind::Fluid {
@@ -51,12 +77,16 @@ pub fn correct(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock) 
             *v = [vs[0] - dt * gp[0] / cfg.rho0, vs[1] - dt * gp[1] / cfg.rho0];
         }
     });
-    pos.par_iter_mut().zip(vel.par_iter()).zip(ws.v_old.par_iter()).enumerate().for_each(|(i, ((x, v), v0))| {
-        if kind[i] == Kind::Fluid {
-            x[0] += 0.5 * dt * (v0[0] + v[0]);
-            x[1] += 0.5 * dt * (v0[1] + v[1]);
-        }
-    });
+    pos.par_iter_mut()
+        .zip(vel.par_iter())
+        .zip(ws.v_old.par_iter())
+        .enumerate()
+        .for_each(|(i, ((x, v), v0))| {
+            if kind[i] == Kind::Fluid {
+                x[0] += 0.5 * dt * (v0[0] + v[0]);
+                x[1] += 0.5 * dt * (v0[1] + v[1]);
+            }
+        });
 }
 
 /// MLS smoothing of the solved pressure (the MLPG_R code's `PRESSURE_SMOOTH_SHA`, Ma & Zhou
@@ -80,10 +110,20 @@ pub fn smooth_pressure(ps: &mut Particles, ws: &Workspace, cfg: &Config) {
                 cand.clear();
                 cand.push(i as u32);
                 cand.extend_from_slice(ws.nbr.of(i));
-                if !weights(cfg.interp, &cfg.kernel, ps_ref.pos[i], cand, &ps_ref.pos, &ps_ref.vol, w) {
+                if !weights(
+                    cfg.interp,
+                    &cfg.kernel,
+                    ps_ref.pos[i],
+                    cand,
+                    &ps_ref.pos,
+                    &ps_ref.vol,
+                    w,
+                ) {
                     return ps_ref.p[i];
                 }
-                w.iter().map(|&(s, wt)| wt * ps_ref.p[cand[s as usize] as usize]).sum()
+                w.iter()
+                    .map(|&(s, wt)| wt * ps_ref.p[cand[s as usize] as usize])
+                    .sum()
             },
         )
         .collect();

@@ -15,7 +15,11 @@ pub fn predict_gravity(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: 
     let dt = clock.dt;
     ws.v_star.par_iter_mut().enumerate().for_each(|(i, v)| {
         let u = ps.vel[i];
-        *v = if ps.kind[i] == Kind::Fluid { [u[0] + dt * g[0], u[1] + dt * g[1]] } else { u };
+        *v = if ps.kind[i] == Kind::Fluid {
+            [u[0] + dt * g[0], u[1] + dt * g[1]]
+        } else {
+            u
+        };
     });
 }
 
@@ -62,7 +66,14 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
     let support = k.support();
     let dt = clock.dt;
     let cap = 0.2 * k.h;
-    let Particles { pos, vel, vol, kind, free_surface, .. } = ps;
+    let Particles {
+        pos,
+        vel,
+        vol,
+        kind,
+        free_surface,
+        ..
+    } = ps;
     let (vel, vol, kind, fs) = (&*vel, &*vol, &*kind, &*free_surface);
     let deltas: Vec<[f64; 2]> = (0..pos.len())
         .into_par_iter()
@@ -102,10 +113,12 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
             dr
         })
         .collect();
-    pos.par_iter_mut().zip(deltas.par_iter()).for_each(|(x, d)| {
-        x[0] += d[0];
-        x[1] += d[1];
-    });
+    pos.par_iter_mut()
+        .zip(deltas.par_iter())
+        .for_each(|(x, d)| {
+            x[0] += d[0];
+            x[1] += d[1];
+        });
 }
 
 /// Keeps fluid particles in front of the wall surface (a position clamp in the spirit of the
@@ -115,7 +128,14 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
 /// velocity (relative to the wall) that points into the wall.
 pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
     let reach = 2.0 * cfg.dx;
-    let Particles { pos, vel, kind, normal, surface_offset, .. } = ps;
+    let Particles {
+        pos,
+        vel,
+        kind,
+        normal,
+        surface_offset,
+        ..
+    } = ps;
     let (kind, normal, offset) = (&*kind, &*normal, &*surface_offset);
     let pos_snapshot: &mut [[f64; 2]] = pos;
     // Find each fluid particle's nearest wall particle (read-only pass), then clamp.
@@ -143,7 +163,10 @@ pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
         .collect();
     let wall_state: Vec<([f64; 2], [f64; 2])> = nearest
         .iter()
-        .map(|w| w.map(|w| (pos_snapshot[w], vel[w])).unwrap_or(([0.0; 2], [0.0; 2])))
+        .map(|w| {
+            w.map(|w| (pos_snapshot[w], vel[w]))
+                .unwrap_or(([0.0; 2], [0.0; 2]))
+        })
         .collect();
     let clamped: usize = pos_snapshot
         .par_iter_mut()
@@ -186,7 +209,13 @@ pub enum DtLimit {
 
 /// The adaptive time step: Δt = min(dt_max, C h/|u|max, 0.125 h²/ν, 0.25 √(h/|g|))
 /// (METHOD.md §1.6), growing by at most 10 % a step, and shortened to land on `t_target`.
-pub fn time_step(ps: &Particles, cfg: &Config, prev_dt: Option<f64>, t: f64, t_target: f64) -> (f64, DtLimit) {
+pub fn time_step(
+    ps: &Particles,
+    cfg: &Config,
+    prev_dt: Option<f64>,
+    t: f64,
+    t_target: f64,
+) -> (f64, DtLimit) {
     let h = cfg.kernel.h;
     let umax = ps.vel.par_iter().map(|v| norm(*v)).reduce(|| 0.0, f64::max);
     let mut dt = cfg.dt_max;

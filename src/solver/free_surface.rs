@@ -35,7 +35,12 @@ pub fn density_ratio(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
     ws.alpha.resize(ps.len(), 0.0);
     ws.alpha.par_iter_mut().enumerate().for_each(|(i, a)| {
         let xi = ps.pos[i];
-        let s: f64 = ws.nbr.of(i).iter().map(|&j| k.w(norm(sub(ps.pos[j as usize], xi))) * ps.vol[j as usize]).sum();
+        let s: f64 = ws
+            .nbr
+            .of(i)
+            .iter()
+            .map(|&j| k.w(norm(sub(ps.pos[j as usize], xi))) * ps.vol[j as usize])
+            .sum();
         *a = (s + w0 * ps.vol[i]) / cfg.lattice_sum;
     });
 }
@@ -52,10 +57,14 @@ pub fn identify(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
         flags.par_iter_mut().enumerate().for_each(|(i, f)| {
             *f = ps.kind[i] == Kind::Fluid
                 && match cfg.free_surface {
-                    FreeSurfaceMethod::FiveCondition { alpha, offcentre, sparse_count } => {
-                        five_condition(ps, ws, cfg, i, alpha, offcentre, sparse_count)
+                    FreeSurfaceMethod::FiveCondition {
+                        alpha,
+                        offcentre,
+                        sparse_count,
+                    } => five_condition(ps, ws, cfg, i, alpha, offcentre, sparse_count),
+                    FreeSurfaceMethod::PositionDivergence { threshold } => {
+                        position_divergence(ps, ws, cfg, i) < threshold
                     }
-                    FreeSurfaceMethod::PositionDivergence { threshold } => position_divergence(ps, ws, cfg, i) < threshold,
                 };
         });
     }
@@ -75,7 +84,15 @@ pub fn identify(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
     });
 }
 
-fn five_condition(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize, alpha0: f64, offcentre: f64, k: usize) -> bool {
+fn five_condition(
+    ps: &Particles,
+    ws: &Workspace,
+    cfg: &Config,
+    i: usize,
+    alpha0: f64,
+    offcentre: f64,
+    k: usize,
+) -> bool {
     let kern = &cfg.kernel;
     let support = kern.support();
     let xi = ps.pos[i];

@@ -79,7 +79,13 @@ pub fn weights(
 /// Quadratic-basis MLS: P = [1, a, b, a², ab, b²] with (a, b) = (x_j − x)/h; φ_j = ω_j (M⁻¹e₀)·P_j.
 /// Reproduces quadratic fields exactly. `out` holds (slot, ω_j) on entry; returns false (and
 /// leaves `out` untouched) when M is near singular.
-fn quadratic(kernel: &Kernel, x: [f64; 2], cand: &[u32], pos: &[[f64; 2]], out: &mut [(u32, f64)]) -> bool {
+fn quadratic(
+    kernel: &Kernel,
+    x: [f64; 2],
+    cand: &[u32],
+    pos: &[[f64; 2]],
+    out: &mut [(u32, f64)],
+) -> bool {
     use nalgebra::{Matrix6, Vector6};
     let inv_h = 1.0 / kernel.h;
     let basis = |j: u32| {
@@ -93,9 +99,15 @@ fn quadratic(kernel: &Kernel, x: [f64; 2], cand: &[u32], pos: &[[f64; 2]], out: 
         m += w * p * p.transpose();
     }
     let scale = m[(0, 0)];
-    let Some(chol) = (m / scale).cholesky() else { return false };
+    let Some(chol) = (m / scale).cholesky() else {
+        return false;
+    };
     // reject ill-conditioned fits (one-sided or sparse supports): smallest pivot
-    if (0..6).map(|k| chol.l_dirty()[(k, k)]).fold(f64::INFINITY, f64::min) < 1e-3 {
+    if (0..6)
+        .map(|k| chol.l_dirty()[(k, k)])
+        .fold(f64::INFINITY, f64::min)
+        < 1e-3
+    {
         return false;
     }
     let c = chol.solve(&Vector6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)) / scale;
@@ -116,13 +128,18 @@ mod tests {
         let k = Kernel::new(KernelKind::WendlandC2, 1.3 * dx);
         let mut s = 3u64;
         let mut rnd = move || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         };
         let mut pos = Vec::new();
         for i in 0..10 {
             for j in 0..10 {
-                pos.push([i as f64 * dx + 0.4 * dx * rnd(), j as f64 * dx + 0.4 * dx * rnd()]);
+                pos.push([
+                    i as f64 * dx + 0.4 * dx * rnd(),
+                    j as f64 * dx + 0.4 * dx * rnd(),
+                ]);
             }
         }
         let vol = vec![dx * dx; pos.len()];
@@ -130,11 +147,27 @@ mod tests {
         let f = |p: [f64; 2]| 3.0 + 2.0 * p[0] - 5.0 * p[1];
         let mut out = Vec::new();
         let x = [0.043, 0.051];
-        assert!(weights(Interpolation::Mls, &k, x, &cand, &pos, &vol, &mut out));
+        assert!(weights(
+            Interpolation::Mls,
+            &k,
+            x,
+            &cand,
+            &pos,
+            &vol,
+            &mut out
+        ));
         let v: f64 = out.iter().map(|&(s, w)| w * f(pos[s as usize])).sum();
         assert!((v - f(x)).abs() < 1e-12, "{v} vs {}", f(x));
         // Shepard reproduces constants only
-        assert!(weights(Interpolation::Shepard, &k, x, &cand, &pos, &vol, &mut out));
+        assert!(weights(
+            Interpolation::Shepard,
+            &k,
+            x,
+            &cand,
+            &pos,
+            &vol,
+            &mut out
+        ));
         let one: f64 = out.iter().map(|&(_, w)| w).sum();
         assert!((one - 1.0).abs() < 1e-12);
     }

@@ -58,10 +58,13 @@ impl Csr {
 
     /// y = A x, in parallel over rows.
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
-        y.par_iter_mut().enumerate().with_min_len(512).for_each(|(i, yi)| {
-            let (c, v) = self.row(i);
-            *yi = c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum();
-        });
+        y.par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, yi)| {
+                let (c, v) = self.row(i);
+                *yi = c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum();
+            });
     }
 
     pub fn diag(&self, i: usize) -> f64 {
@@ -79,7 +82,9 @@ pub struct SolveStats {
 }
 
 #[derive(Debug, Clone, Copy, thiserror::Error)]
-#[error("{method} did not converge: relative residual {residual:.3e} after {iterations} iterations")]
+#[error(
+    "{method} did not converge: relative residual {residual:.3e} after {iterations} iterations"
+)]
 pub struct SolveError {
     pub method: &'static str,
     pub iterations: usize,
@@ -97,14 +102,26 @@ pub struct LinearSolver {
 
 impl LinearSolver {
     pub fn new(choice: LinearSolverChoice) -> Self {
-        Self { choice, work: Vec::new(), ilu: Csr::default(), ilu_diag: Vec::new(), inv_diag: Vec::new() }
+        Self {
+            choice,
+            work: Vec::new(),
+            ilu: Csr::default(),
+            ilu_diag: Vec::new(),
+            inv_diag: Vec::new(),
+        }
     }
 
     pub fn name(&self) -> &'static str {
         match self.choice {
             LinearSolverChoice::Lu => "faer sparse LU",
-            LinearSolverChoice::Bicgstab { preconditioner: Preconditioner::Jacobi, .. } => "BiCGSTAB + Jacobi",
-            LinearSolverChoice::Bicgstab { preconditioner: Preconditioner::Ilu0, .. } => "BiCGSTAB + ILU(0)",
+            LinearSolverChoice::Bicgstab {
+                preconditioner: Preconditioner::Jacobi,
+                ..
+            } => "BiCGSTAB + Jacobi",
+            LinearSolverChoice::Bicgstab {
+                preconditioner: Preconditioner::Ilu0,
+                ..
+            } => "BiCGSTAB + ILU(0)",
         }
     }
 
@@ -112,7 +129,11 @@ impl LinearSolver {
     pub fn solve(&mut self, a: &Csr, b: &[f64], x: &mut [f64]) -> Result<SolveStats, SolveError> {
         match self.choice {
             LinearSolverChoice::Lu => lu_solve(a, b, x),
-            LinearSolverChoice::Bicgstab { preconditioner, tolerance, max_iterations } => {
+            LinearSolverChoice::Bicgstab {
+                preconditioner,
+                tolerance,
+                max_iterations,
+            } => {
                 match preconditioner {
                     Preconditioner::Jacobi => self.setup_jacobi(a),
                     Preconditioner::Ilu0 => self.setup_ilu0(a),
@@ -142,7 +163,9 @@ impl LinearSolver {
         self.ilu_diag.clear();
         self.ilu_diag.extend((0..m.n).map(|i| {
             let (c, _) = m.row(i);
-            m.row_ptr[i] + c.binary_search(&(i as u32)).expect("ILU(0) needs a stored diagonal")
+            m.row_ptr[i]
+                + c.binary_search(&(i as u32))
+                    .expect("ILU(0) needs a stored diagonal")
         }));
         for i in 0..m.n {
             let (start, end) = (m.row_ptr[i], m.row_ptr[i + 1]);
@@ -183,7 +206,10 @@ impl LinearSolver {
     fn precondition(&self, kind: Preconditioner, r: &[f64], z: &mut [f64]) {
         match kind {
             Preconditioner::Jacobi => {
-                z.par_iter_mut().zip(r.par_iter()).zip(self.inv_diag.par_iter()).for_each(|((z, r), d)| *z = r * d);
+                z.par_iter_mut()
+                    .zip(r.par_iter())
+                    .zip(self.inv_diag.par_iter())
+                    .for_each(|((z, r), d)| *z = r * d);
             }
             Preconditioner::Ilu0 => {
                 let m = &self.ilu;
@@ -224,53 +250,94 @@ impl LinearSolver {
         }
         let mut work = std::mem::take(&mut self.work);
         let result = (|| {
-            let [r, r0, p, v, s, t, z] = &mut work[..] else { unreachable!() };
+            let [r, r0, p, v, s, t, z] = &mut work[..] else {
+                unreachable!()
+            };
             let bnorm = norm(b);
             if bnorm == 0.0 {
                 x.iter_mut().for_each(|v| *v = 0.0);
-                return Ok(SolveStats { iterations: 0, residual: 0.0 });
+                return Ok(SolveStats {
+                    iterations: 0,
+                    residual: 0.0,
+                });
             }
             a.mul(x, r);
-            r.par_iter_mut().zip(b.par_iter()).for_each(|(r, b)| *r = b - *r);
+            r.par_iter_mut()
+                .zip(b.par_iter())
+                .for_each(|(r, b)| *r = b - *r);
             let mut res = norm(r) / bnorm;
             if res <= tol {
-                return Ok(SolveStats { iterations: 0, residual: res });
+                return Ok(SolveStats {
+                    iterations: 0,
+                    residual: res,
+                });
             }
             r0.copy_from_slice(r);
             let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
             for it in 1..=max_it {
                 let rho_new = dot(r0, r);
                 if rho_new == 0.0 || !rho_new.is_finite() {
-                    return Err(SolveError { method: "BiCGSTAB", iterations: it, residual: res });
+                    return Err(SolveError {
+                        method: "BiCGSTAB",
+                        iterations: it,
+                        residual: res,
+                    });
                 }
                 let beta = (rho_new / rho) * (alpha / omega);
                 rho = rho_new;
-                p.par_iter_mut().zip(r.par_iter()).zip(v.par_iter()).for_each(|((p, r), v)| *p = r + beta * (*p - omega * v));
+                p.par_iter_mut()
+                    .zip(r.par_iter())
+                    .zip(v.par_iter())
+                    .for_each(|((p, r), v)| *p = r + beta * (*p - omega * v));
                 self.precondition(pc, p, z);
                 a.mul(z, v);
                 alpha = rho / dot(r0, v);
                 // x += alpha z (z = M⁻¹p), s = r − alpha v
-                x.par_iter_mut().zip(z.par_iter()).for_each(|(x, z)| *x += alpha * z);
-                s.par_iter_mut().zip(r.par_iter()).zip(v.par_iter()).for_each(|((s, r), v)| *s = r - alpha * v);
+                x.par_iter_mut()
+                    .zip(z.par_iter())
+                    .for_each(|(x, z)| *x += alpha * z);
+                s.par_iter_mut()
+                    .zip(r.par_iter())
+                    .zip(v.par_iter())
+                    .for_each(|((s, r), v)| *s = r - alpha * v);
                 res = norm(s) / bnorm;
                 if res <= tol {
-                    return Ok(SolveStats { iterations: it, residual: true_residual(a, b, x, t) });
+                    return Ok(SolveStats {
+                        iterations: it,
+                        residual: true_residual(a, b, x, t),
+                    });
                 }
                 self.precondition(pc, s, z);
                 a.mul(z, t);
                 let tt = dot(t, t);
                 omega = if tt > 0.0 { dot(t, s) / tt } else { 0.0 };
-                x.par_iter_mut().zip(z.par_iter()).for_each(|(x, z)| *x += omega * z);
-                r.par_iter_mut().zip(s.par_iter()).zip(t.par_iter()).for_each(|((r, s), t)| *r = s - omega * t);
+                x.par_iter_mut()
+                    .zip(z.par_iter())
+                    .for_each(|(x, z)| *x += omega * z);
+                r.par_iter_mut()
+                    .zip(s.par_iter())
+                    .zip(t.par_iter())
+                    .for_each(|((r, s), t)| *r = s - omega * t);
                 res = norm(r) / bnorm;
                 if !res.is_finite() || omega == 0.0 {
-                    return Err(SolveError { method: "BiCGSTAB", iterations: it, residual: res });
+                    return Err(SolveError {
+                        method: "BiCGSTAB",
+                        iterations: it,
+                        residual: res,
+                    });
                 }
                 if res <= tol {
-                    return Ok(SolveStats { iterations: it, residual: true_residual(a, b, x, t) });
+                    return Ok(SolveStats {
+                        iterations: it,
+                        residual: true_residual(a, b, x, t),
+                    });
                 }
             }
-            Err(SolveError { method: "BiCGSTAB", iterations: max_it, residual: res })
+            Err(SolveError {
+                method: "BiCGSTAB",
+                iterations: max_it,
+                residual: res,
+            })
         })();
         self.work = work;
         result
@@ -279,12 +346,21 @@ impl LinearSolver {
 
 fn true_residual(a: &Csr, b: &[f64], x: &[f64], tmp: &mut [f64]) -> f64 {
     a.mul(x, tmp);
-    let num: f64 = tmp.par_iter().zip(b.par_iter()).map(|(ax, b)| (b - ax) * (b - ax)).sum::<f64>().sqrt();
+    let num: f64 = tmp
+        .par_iter()
+        .zip(b.par_iter())
+        .map(|(ax, b)| (b - ax) * (b - ax))
+        .sum::<f64>()
+        .sqrt();
     num / norm(b)
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.par_iter().zip(b.par_iter()).with_min_len(4096).map(|(x, y)| x * y).sum()
+    a.par_iter()
+        .zip(b.par_iter())
+        .with_min_len(4096)
+        .map(|(x, y)| x * y)
+        .sum()
 }
 
 fn norm(a: &[f64]) -> f64 {
@@ -294,13 +370,22 @@ fn norm(a: &[f64]) -> f64 {
 fn lu_solve(a: &Csr, b: &[f64], x: &mut [f64]) -> Result<SolveStats, SolveError> {
     use faer::prelude::*;
     use faer::sparse::{SparseColMat, Triplet};
-    let fail = |residual| SolveError { method: "faer sparse LU", iterations: 1, residual };
+    let fail = |residual| SolveError {
+        method: "faer sparse LU",
+        iterations: 1,
+        residual,
+    };
     let mut trip = Vec::with_capacity(a.nnz());
     for i in 0..a.n {
         let (c, v) = a.row(i);
-        trip.extend(c.iter().zip(v).map(|(&j, &v)| Triplet::new(i, j as usize, v)));
+        trip.extend(
+            c.iter()
+                .zip(v)
+                .map(|(&j, &v)| Triplet::new(i, j as usize, v)),
+        );
     }
-    let m = SparseColMat::<usize, f64>::try_new_from_triplets(a.n, a.n, &trip).map_err(|_| fail(f64::NAN))?;
+    let m = SparseColMat::<usize, f64>::try_new_from_triplets(a.n, a.n, &trip)
+        .map_err(|_| fail(f64::NAN))?;
     let lu = m.sp_lu().map_err(|_| fail(f64::NAN))?;
     let rhs = Mat::<f64>::from_fn(a.n, 1, |i, _| b[i]);
     let sol = lu.solve(&rhs);
@@ -309,11 +394,18 @@ fn lu_solve(a: &Csr, b: &[f64], x: &mut [f64]) -> Result<SolveStats, SolveError>
     }
     let mut tmp = vec![0.0; a.n];
     let bn = norm(b);
-    let residual = if bn > 0.0 { true_residual(a, b, x, &mut tmp) } else { 0.0 };
+    let residual = if bn > 0.0 {
+        true_residual(a, b, x, &mut tmp)
+    } else {
+        0.0
+    };
     if !residual.is_finite() || residual > 1e-6 {
         return Err(fail(residual));
     }
-    Ok(SolveStats { iterations: 1, residual })
+    Ok(SolveStats {
+        iterations: 1,
+        residual,
+    })
 }
 
 #[cfg(test)]
@@ -331,10 +423,18 @@ mod tests {
                 let k = (j * m + i) as u32;
                 row.clear();
                 row.push((k, -4.0));
-                if i > 0 { row.push((k - 1, 1.3)); }
-                if i + 1 < m { row.push((k + 1, 0.7)); }
-                if j > 0 { row.push((k - m as u32, 1.0)); }
-                if j + 1 < m { row.push((k + m as u32, 1.0)); }
+                if i > 0 {
+                    row.push((k - 1, 1.3));
+                }
+                if i + 1 < m {
+                    row.push((k + 1, 0.7));
+                }
+                if j > 0 {
+                    row.push((k - m as u32, 1.0));
+                }
+                if j + 1 < m {
+                    row.push((k + m as u32, 1.0));
+                }
                 a.push_row(&mut row);
             }
         }
@@ -348,23 +448,37 @@ mod tests {
         let mut b = vec![0.0; a.n];
         a.mul(&xs, &mut b);
         for pc in [Preconditioner::Jacobi, Preconditioner::Ilu0] {
-            let mut s = LinearSolver::new(LinearSolverChoice::Bicgstab { preconditioner: pc, tolerance: 1e-10, max_iterations: 2000 });
+            let mut s = LinearSolver::new(LinearSolverChoice::Bicgstab {
+                preconditioner: pc,
+                tolerance: 1e-10,
+                max_iterations: 2000,
+            });
             let mut x = vec![0.0; a.n];
             let st = s.solve(&a, &b, &mut x).unwrap();
             assert!(st.residual <= 1e-10, "{pc:?} {st:?}");
-            let err = x.iter().zip(&xs).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let err = x
+                .iter()
+                .zip(&xs)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             assert!(err < 1e-7, "{pc:?}: max error {err}");
         }
         let mut x = vec![0.0; a.n];
-        let st = LinearSolver::new(LinearSolverChoice::Lu).solve(&a, &b, &mut x).unwrap();
+        let st = LinearSolver::new(LinearSolverChoice::Lu)
+            .solve(&a, &b, &mut x)
+            .unwrap();
         assert!(st.residual < 1e-12);
         // ILU(0) needs far fewer iterations than Jacobi on the same system
         let it = |pc| {
             let mut x = vec![0.0; a.n];
-            LinearSolver::new(LinearSolverChoice::Bicgstab { preconditioner: pc, tolerance: 1e-10, max_iterations: 2000 })
-                .solve(&a, &b, &mut x)
-                .unwrap()
-                .iterations
+            LinearSolver::new(LinearSolverChoice::Bicgstab {
+                preconditioner: pc,
+                tolerance: 1e-10,
+                max_iterations: 2000,
+            })
+            .solve(&a, &b, &mut x)
+            .unwrap()
+            .iterations
         };
         assert!(it(Preconditioner::Ilu0) < it(Preconditioner::Jacobi));
     }
@@ -374,9 +488,13 @@ mod tests {
         let a = test_matrix(30);
         let b = vec![1.0; a.n];
         let mut x = vec![0.0; a.n];
-        let e = LinearSolver::new(LinearSolverChoice::Bicgstab { preconditioner: Preconditioner::Jacobi, tolerance: 1e-14, max_iterations: 2 })
-            .solve(&a, &b, &mut x)
-            .unwrap_err();
+        let e = LinearSolver::new(LinearSolverChoice::Bicgstab {
+            preconditioner: Preconditioner::Jacobi,
+            tolerance: 1e-14,
+            max_iterations: 2,
+        })
+        .solve(&a, &b, &mut x)
+        .unwrap_err();
         assert_eq!(e.iterations, 2);
         assert!(e.residual > 1e-14 && e.residual.is_finite());
     }

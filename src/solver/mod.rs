@@ -81,7 +81,8 @@ impl Config {
             dt_min: scene.time.dt_min,
             nu: scene.effects.viscosity.map(|v| v.nu),
             bounds: [b.x[0], b.x[1], b.y[0], b.y[1]],
-            wall_extrapolated: scene.pressure.wall_condition == crate::case::WallCondition::Extrapolated,
+            wall_extrapolated: scene.pressure.wall_condition
+                == crate::case::WallCondition::Extrapolated,
         }
     }
 }

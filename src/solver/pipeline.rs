@@ -18,16 +18,37 @@ pub enum StageFailure {
     #[error("pressure solve failed ({0}); the direct fallback failed too ({1})")]
     Solve(SolveError, SolveError),
     #[error("non-finite {what} at particle {particle} ({kind:?}) at ({x:.4}, {y:.4}) m")]
-    NonFinite { what: &'static str, particle: usize, kind: Kind, x: f64, y: f64 },
-    #[error("fluid particle {particle} left the tank: at ({x:.4}, {y:.4}) m, tank is x ∈ [{x0}, {x1}], y ≥ {y0} m")]
-    Escaped { particle: usize, x: f64, y: f64, x0: f64, x1: f64, y0: f64 },
+    NonFinite {
+        what: &'static str,
+        particle: usize,
+        kind: Kind,
+        x: f64,
+        y: f64,
+    },
+    #[error(
+        "fluid particle {particle} left the tank: at ({x:.4}, {y:.4}) m, tank is x ∈ [{x0}, {x1}], y ≥ {y0} m"
+    )]
+    Escaped {
+        particle: usize,
+        x: f64,
+        y: f64,
+        x0: f64,
+        x1: f64,
+        y0: f64,
+    },
 }
 
 /// One stage of the step.
 pub trait Stage: Send {
     /// Name as shown in listings and timings.
     fn name(&self) -> String;
-    fn run(&mut self, ps: &mut Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) -> Result<(), StageFailure>;
+    fn run(
+        &mut self,
+        ps: &mut Particles,
+        ws: &mut Workspace,
+        cfg: &Config,
+        clock: &Clock,
+    ) -> Result<(), StageFailure>;
 }
 
 /// A stage from a name and a closure.
@@ -43,16 +64,27 @@ where
     fn name(&self) -> String {
         self.name.clone()
     }
-    fn run(&mut self, ps: &mut Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) -> Result<(), StageFailure> {
+    fn run(
+        &mut self,
+        ps: &mut Particles,
+        ws: &mut Workspace,
+        cfg: &Config,
+        clock: &Clock,
+    ) -> Result<(), StageFailure> {
         (self.f)(ps, ws, cfg, clock)
     }
 }
 
 fn stage<F>(name: impl Into<String>, f: F) -> Box<dyn Stage>
 where
-    F: FnMut(&mut Particles, &mut Workspace, &Config, &Clock) -> Result<(), StageFailure> + Send + 'static,
+    F: FnMut(&mut Particles, &mut Workspace, &Config, &Clock) -> Result<(), StageFailure>
+        + Send
+        + 'static,
 {
-    Box::new(FnStage { name: name.into(), f })
+    Box::new(FnStage {
+        name: name.into(),
+        f,
+    })
 }
 
 /// The ordered physics stages of one step, with their accumulated timings.
@@ -75,65 +107,93 @@ impl Pipeline {
             Ok(())
         }));
         if let Some(v) = scene.effects.viscosity {
-            stages.push(stage("predictor: laminar viscosity (Morris 1997)", move |ps, ws, cfg, clock| {
-                effects::predict_viscosity(ps, ws, cfg, clock, v.nu);
-                Ok(())
-            }));
+            stages.push(stage(
+                "predictor: laminar viscosity (Morris 1997)",
+                move |ps, ws, cfg, clock| {
+                    effects::predict_viscosity(ps, ws, cfg, clock, v.nu);
+                    Ok(())
+                },
+            ));
         }
         let fs_name = match scene.pressure.free_surface {
-            FreeSurfaceMethod::FiveCondition { .. } => "free surface: five-condition (Zheng, Duan & Ma 2012)",
-            FreeSurfaceMethod::PositionDivergence { .. } => "free surface: position divergence (Lee et al. 2008)",
+            FreeSurfaceMethod::FiveCondition { .. } => {
+                "free surface: five-condition (Zheng, Duan & Ma 2012)"
+            }
+            FreeSurfaceMethod::PositionDivergence { .. } => {
+                "free surface: position divergence (Lee et al. 2008)"
+            }
         };
         stages.push(stage(fs_name, |ps, ws, cfg, _| {
             free_surface::density_ratio(ps, ws, cfg);
             free_surface::identify(ps, ws, cfg);
             Ok(())
         }));
-        stages.push(stage("wall conditions (seed Eq. 5)", |ps, ws, cfg, clock| {
-            ppe::wall_values(ps, ws, cfg, clock);
-            Ok(())
-        }));
+        stages.push(stage(
+            "wall conditions (seed Eq. 5)",
+            |ps, ws, cfg, clock| {
+                ppe::wall_values(ps, ws, cfg, clock);
+                Ok(())
+            },
+        ));
         if scene.pressure.gamma > 0.0 {
             stages.push(stage("predicted density ρ*", |ps, ws, cfg, clock| {
                 ppe::predicted_density(ps, ws, cfg, clock);
                 Ok(())
             }));
         }
-        stages.push(stage("pressure assembly (ISPH_R, seed Eq. 3)", |ps, ws, cfg, clock| {
-            ppe::assemble(ps, ws, cfg, clock);
-            Ok(())
-        }));
-        let mut solver = LinearSolver::new(scene.solver);
-        stages.push(stage(format!("pressure solve ({})", solver.name()), move |ps, ws, _, _| {
-            ws.solution.clear();
-            ws.solution.extend_from_slice(&ps.p);
-            let Workspace { matrix, rhs, solution, .. } = ws;
-            ws.solve = match solver.solve(matrix, rhs, solution) {
-                Ok(s) => s,
-                Err(first) => {
-                    let s = LinearSolver::solve_direct(matrix, rhs, solution).map_err(|e| StageFailure::Solve(first, e))?;
-                    ws.fallback_solves += 1;
-                    s
-                }
-            };
-            ps.p.copy_from_slice(&ws.solution);
-            Ok(())
-        }));
-        if scene.pressure.smoothing {
-            stages.push(stage("pressure smoothing (MLS, MLPG_R)", |ps, ws, cfg, _| {
-                corrector::smooth_pressure(ps, ws, cfg);
+        stages.push(stage(
+            "pressure assembly (ISPH_R, seed Eq. 3)",
+            |ps, ws, cfg, clock| {
+                ppe::assemble(ps, ws, cfg, clock);
                 Ok(())
-            }));
+            },
+        ));
+        let mut solver = LinearSolver::new(scene.solver);
+        stages.push(stage(
+            format!("pressure solve ({})", solver.name()),
+            move |ps, ws, _, _| {
+                ws.solution.clear();
+                ws.solution.extend_from_slice(&ps.p);
+                let Workspace {
+                    matrix,
+                    rhs,
+                    solution,
+                    ..
+                } = ws;
+                ws.solve = match solver.solve(matrix, rhs, solution) {
+                    Ok(s) => s,
+                    Err(first) => {
+                        let s = LinearSolver::solve_direct(matrix, rhs, solution)
+                            .map_err(|e| StageFailure::Solve(first, e))?;
+                        ws.fallback_solves += 1;
+                        s
+                    }
+                };
+                ps.p.copy_from_slice(&ws.solution);
+                Ok(())
+            },
+        ));
+        if scene.pressure.smoothing {
+            stages.push(stage(
+                "pressure smoothing (MLS, MLPG_R)",
+                |ps, ws, cfg, _| {
+                    corrector::smooth_pressure(ps, ws, cfg);
+                    Ok(())
+                },
+            ));
         }
         stages.push(stage("corrector", |ps, ws, cfg, clock| {
             corrector::correct(ps, ws, cfg, clock);
             Ok(())
         }));
         if let Some(s) = scene.effects.shifting {
-            stages.push(stage("particle shifting (Lind et al. 2012)", move |ps, ws, cfg, clock| {
-                effects::shift(ps, ws, cfg, clock, s.coefficient);
-                Ok(())
-            }));
+            stages.push(stage(
+                "particle shifting (Lind et al. 2012)",
+                move |ps, ws, cfg, clock| {
+                    effects::shift(ps, ws, cfg, clock, s.coefficient);
+                    Ok(())
+                },
+            ));
         }
         stages.push(stage("wall clamp", |ps, ws, cfg, _| {
             effects::wall_clamp(ps, ws, cfg);
@@ -151,11 +211,21 @@ impl Pipeline {
 
     /// (name, accumulated wall time) per stage.
     pub fn timings(&self) -> Vec<(String, Duration)> {
-        self.stages.iter().map(|s| s.name()).zip(self.times.iter().copied()).collect()
+        self.stages
+            .iter()
+            .map(|s| s.name())
+            .zip(self.times.iter().copied())
+            .collect()
     }
 
     /// Runs every stage once; on failure returns the failing stage's name and why.
-    pub fn run(&mut self, ps: &mut Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) -> Result<(), (String, StageFailure)> {
+    pub fn run(
+        &mut self,
+        ps: &mut Particles,
+        ws: &mut Workspace,
+        cfg: &Config,
+        clock: &Clock,
+    ) -> Result<(), (String, StageFailure)> {
         for (s, t) in self.stages.iter_mut().zip(self.times.iter_mut()) {
             let start = Instant::now();
             let r = s.run(ps, ws, cfg, clock);
@@ -171,7 +241,13 @@ fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
     let [x0, x1, y0, _] = cfg.bounds;
     for i in 0..ps.len() {
         let (x, v, p) = (ps.pos[i], ps.vel[i], ps.p[i]);
-        let bad = |what| StageFailure::NonFinite { what, particle: i, kind: ps.kind[i], x: x[0], y: x[1] };
+        let bad = |what| StageFailure::NonFinite {
+            what,
+            particle: i,
+            kind: ps.kind[i],
+            x: x[0],
+            y: x[1],
+        };
         if !(x[0].is_finite() && x[1].is_finite()) {
             return Err(bad("position"));
         }
@@ -183,7 +259,14 @@ fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
         }
         let tol = 1e-3 * ps.dx;
         if ps.kind[i] == Kind::Fluid && (x[0] < x0 - tol || x[0] > x1 + tol || x[1] < y0 - tol) {
-            return Err(StageFailure::Escaped { particle: i, x: x[0], y: x[1], x0, x1, y0 });
+            return Err(StageFailure::Escaped {
+                particle: i,
+                x: x[0],
+                y: x[1],
+                x0,
+                x1,
+                y0,
+            });
         }
     }
     Ok(())

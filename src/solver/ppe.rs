@@ -57,7 +57,12 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
     // Walls and dummies move with the fluid's extrapolated u* here, as in the divergence
     // term: the wall's own motion is the Neumann row's business, and a fluid layer falling
     // onto a wall must not read as compressed twice.
-    let star = |i: usize| [ps.pos[i][0] + dt * ws.u_div[i][0], ps.pos[i][1] + dt * ws.u_div[i][1]];
+    let star = |i: usize| {
+        [
+            ps.pos[i][0] + dt * ws.u_div[i][0],
+            ps.pos[i][1] + dt * ws.u_div[i][1],
+        ]
+    };
     let w0 = k.w(0.0);
     let mut out = std::mem::take(&mut ws.alpha_star);
     out.resize(ps.len(), 0.0);
@@ -67,7 +72,12 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
             return;
         }
         let xi = star(i);
-        let s: f64 = ws.nbr.of(i).iter().map(|&j| k.w(norm(sub(star(j as usize), xi))) * ps.vol[j as usize]).sum();
+        let s: f64 = ws
+            .nbr
+            .of(i)
+            .iter()
+            .map(|&j| k.w(norm(sub(star(j as usize), xi))) * ps.vol[j as usize])
+            .sum();
         *a = (s + w0 * ps.vol[i]) / cfg.lattice_sum;
     });
     ws.alpha_star = out;
@@ -83,27 +93,32 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
     let mut rhs = std::mem::take(&mut ws.rhs);
     let ws_ref: &Workspace = ws;
     let scale_dirichlet = 1.0 / (cfg.dx * cfg.dx);
-    rows.par_iter_mut().zip(rhs.par_iter_mut()).enumerate().for_each_init(Scratch::default, |sc, (i, (row, b))| {
-        row.clear();
-        match ps.kind[i] {
-            Kind::Fluid if ps.free_surface[i] => {
-                row.push((i as u32, scale_dirichlet));
-                *b = 0.0;
-            }
-            Kind::Fluid => *b = rankine_row(ps, ws_ref, cfg, dt, i, sc, row),
-            Kind::Wall => *b = wall_row(ps, ws_ref, cfg, i, row),
-            Kind::Dummy => {
-                let w = ps.parent[i] as usize;
-                row.push((i as u32, scale_dirichlet));
-                if ws_ref.wet[w] {
-                    row.push((w as u32, -scale_dirichlet));
-                    *b = scale_dirichlet * cfg.rho0 * dot(cfg.gravity, sub(ps.pos[i], ps.pos[w]));
-                } else {
+    rows.par_iter_mut()
+        .zip(rhs.par_iter_mut())
+        .enumerate()
+        .for_each_init(Scratch::default, |sc, (i, (row, b))| {
+            row.clear();
+            match ps.kind[i] {
+                Kind::Fluid if ps.free_surface[i] => {
+                    row.push((i as u32, scale_dirichlet));
                     *b = 0.0;
                 }
+                Kind::Fluid => *b = rankine_row(ps, ws_ref, cfg, dt, i, sc, row),
+                Kind::Wall => *b = wall_row(ps, ws_ref, cfg, i, row),
+                Kind::Dummy => {
+                    let w = ps.parent[i] as usize;
+                    row.push((i as u32, scale_dirichlet));
+                    if ws_ref.wet[w] {
+                        row.push((w as u32, -scale_dirichlet));
+                        *b = scale_dirichlet
+                            * cfg.rho0
+                            * dot(cfg.gravity, sub(ps.pos[i], ps.pos[w]));
+                    } else {
+                        *b = 0.0;
+                    }
+                }
             }
-        }
-    });
+        });
     let m = &mut ws.matrix;
     m.clear(n);
     for row in rows.iter_mut() {
@@ -114,7 +129,15 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
 }
 
 /// The scaled Rankine-source row of interior fluid particle `i`; returns its right-hand side.
-fn rankine_row(ps: &Particles, ws: &Workspace, cfg: &Config, dt: f64, i: usize, sc: &mut Scratch, row: &mut Vec<(u32, f64)>) -> f64 {
+fn rankine_row(
+    ps: &Particles,
+    ws: &Workspace,
+    cfg: &Config,
+    dt: f64,
+    i: usize,
+    sc: &mut Scratch,
+    row: &mut Vec<(u32, f64)>,
+) -> f64 {
     let Scratch { cand, w, coef } = sc;
     cand.clear();
     cand.push(i as u32);
@@ -152,7 +175,12 @@ fn rankine_row(ps: &Particles, ws: &Workspace, cfg: &Config, dt: f64, i: usize, 
         CentreTerm::Particle => coef[0] -= 1.0,
     }
     let scale = 4.0 / (r * r);
-    row.extend(cand.iter().zip(coef.iter()).filter(|(_, c)| **c != 0.0).map(|(&j, &c)| (j, c * scale)));
+    row.extend(
+        cand.iter()
+            .zip(coef.iter())
+            .filter(|(_, c)| **c != 0.0)
+            .map(|(&j, &c)| (j, c * scale)),
+    );
     // (4/R²)(1−γ)(ρ/Δt)(R/(2M))Σ_k u*_k·n_k = (1−γ)(ρ/Δt)(2/(R M))Σ_k u*_k·n_k
     let mut b = (1.0 - cfg.gamma) * (cfg.rho0 / dt) * 2.0 / (r * m as f64) * div;
     if cfg.gamma > 0.0 && ws.interior[i] {
@@ -175,46 +203,50 @@ pub fn wall_values(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clo
     let k = &cfg.kernel;
     let support = k.support();
     let ws_ref: &Workspace = ws;
-    dpdn.par_iter_mut().zip(wet.par_iter_mut()).zip(u_div.par_iter_mut()).enumerate().for_each(|(i, ((g, wt), ud))| {
-        *g = 0.0;
-        *wt = false;
-        *ud = ws_ref.v_star[i];
-        if ps.kind[i] != Kind::Wall {
-            return;
-        }
-        let xi = ps.pos[i];
-        let (mut s, mut u) = (0.0, [0.0; 2]);
-        let (mut nearest, mut nearest_fs) = (f64::INFINITY, false);
-        for &j in ws_ref.nbr.of(i) {
-            let j = j as usize;
-            if ps.kind[j] != Kind::Fluid {
-                continue;
+    dpdn.par_iter_mut()
+        .zip(wet.par_iter_mut())
+        .zip(u_div.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, ((g, wt), ud))| {
+            *g = 0.0;
+            *wt = false;
+            *ud = ws_ref.v_star[i];
+            if ps.kind[i] != Kind::Wall {
+                return;
             }
-            let r = norm(sub(ps.pos[j], xi));
-            if r < support {
-                let w = k.w(r) * ps.vol[j];
-                s += w;
-                u[0] += w * ws_ref.v_star[j][0];
-                u[1] += w * ws_ref.v_star[j][1];
-                if r < nearest {
-                    nearest = r;
-                    nearest_fs = ps.free_surface[j];
+            let xi = ps.pos[i];
+            let (mut s, mut u) = (0.0, [0.0; 2]);
+            let (mut nearest, mut nearest_fs) = (f64::INFINITY, false);
+            for &j in ws_ref.nbr.of(i) {
+                let j = j as usize;
+                if ps.kind[j] != Kind::Fluid {
+                    continue;
+                }
+                let r = norm(sub(ps.pos[j], xi));
+                if r < support {
+                    let w = k.w(r) * ps.vol[j];
+                    s += w;
+                    u[0] += w * ws_ref.v_star[j][0];
+                    u[1] += w * ws_ref.v_star[j][1];
+                    if r < nearest {
+                        nearest = r;
+                        nearest_fs = ps.free_surface[j];
+                    }
                 }
             }
-        }
-        // Wet when fluid is near and the nearest fluid particle is not on the free surface:
-        // a wall particle level with or above the water line is at atmospheric pressure
-        // (like the MLPG_R code's dry wall nodes); extrapolating the hydrostatic line above
-        // the surface would put suction on the wall there.
-        if s > 0.0 {
-            let uf = [u[0] / s, u[1] / s];
-            *ud = uf;
-            if !nearest_fs {
-                *wt = true;
-                *g = cfg.rho0 / dt * dot(ps.normal[i], sub(uf, ps.vel[i]));
+            // Wet when fluid is near and the nearest fluid particle is not on the free surface:
+            // a wall particle level with or above the water line is at atmospheric pressure
+            // (like the MLPG_R code's dry wall nodes); extrapolating the hydrostatic line above
+            // the surface would put suction on the wall there.
+            if s > 0.0 {
+                let uf = [u[0] / s, u[1] / s];
+                *ud = uf;
+                if !nearest_fs {
+                    *wt = true;
+                    *g = cfg.rho0 / dt * dot(ps.normal[i], sub(uf, ps.vel[i]));
+                }
             }
-        }
-    });
+        });
     // dummies carry their wall particle's extrapolated fluid velocity
     let kind = &ps.kind;
     let parent = &ps.parent;
@@ -229,7 +261,13 @@ pub fn wall_values(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clo
 }
 
 /// The scaled Neumann row of wall particle `i`; returns its right-hand side.
-fn wall_row(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize, row: &mut Vec<(u32, f64)>) -> f64 {
+fn wall_row(
+    ps: &Particles,
+    ws: &Workspace,
+    cfg: &Config,
+    i: usize,
+    row: &mut Vec<(u32, f64)>,
+) -> f64 {
     let scale = -1.0 / cfg.dx;
     if !ws.wet[i] {
         row.push((i as u32, 1.0 / (cfg.dx * cfg.dx)));
@@ -255,7 +293,10 @@ fn wall_row(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize, row: &mut Ve
     }
     let det = a00 * a11 - a01 * a01;
     // nᵀA⁻¹ as a row vector
-    let q = [(a11 * nrm[0] - a01 * nrm[1]) / det, (a00 * nrm[1] - a01 * nrm[0]) / det];
+    let q = [
+        (a11 * nrm[0] - a01 * nrm[1]) / det,
+        (a00 * nrm[1] - a01 * nrm[0]) / det,
+    ];
     let mut diag = 0.0;
     for &j in ws.nbr.of(i) {
         let j = j as usize;
@@ -280,7 +321,13 @@ fn wall_row(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize, row: &mut Ve
 /// weights of the fluid neighbours and d_wf = (x_w − x_f)·n. Its normal part is
 /// n·∇p = (ρ/Δt) n·(ũ* − U) (Eq. 5, with ũ* = ũⁿ + Δt g), its tangential part hydrostatic.
 /// The row has a unit diagonal and non-positive off-diagonals summing to −1.
-fn wall_row_extrapolated(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize, row: &mut Vec<(u32, f64)>) -> f64 {
+fn wall_row_extrapolated(
+    ps: &Particles,
+    ws: &Workspace,
+    cfg: &Config,
+    i: usize,
+    row: &mut Vec<(u32, f64)>,
+) -> f64 {
     let k = &cfg.kernel;
     let xi = ps.pos[i];
     let n = ps.normal[i];

@@ -2,7 +2,6 @@
 use super::*;
 use crate::case::{FreeSurfaceMethod, Interpolation, KernelKind};
 use crate::kernel::Kernel;
-use crate::neighbors::{CellGrid, NeighborLists};
 
 pub(crate) fn test_config(dx: f64, interp: Interpolation, centre: CentreTerm) -> Config {
     let kernel = Kernel::new(KernelKind::WendlandC2, 1.3 * dx);
@@ -33,14 +32,22 @@ pub(crate) fn test_config(dx: f64, interp: Interpolation, centre: CentreTerm) ->
 fn cloud(dx: f64, seed: u64) -> Particles {
     let mut s = seed;
     let mut rnd = move || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
     let n = (0.3 / dx).round() as usize;
-    let mut ps = Particles { dx, ..Default::default() };
+    let mut ps = Particles {
+        dx,
+        ..Default::default()
+    };
     for j in 0..n {
         for i in 0..n {
-            let p = [(i as f64 + 0.5) * dx + 0.4 * dx * rnd(), (j as f64 + 0.5) * dx + 0.4 * dx * rnd()];
+            let p = [
+                (i as f64 + 0.5) * dx + 0.4 * dx * rnd(),
+                (j as f64 + 0.5) * dx + 0.4 * dx * rnd(),
+            ];
             let id = ps.len() as u32;
             ps.push(Kind::Fluid, p, dx * dx, [0.0; 2], id);
         }
@@ -50,9 +57,7 @@ fn cloud(dx: f64, seed: u64) -> Particles {
 
 fn setup(ps: &Particles, cfg: &Config) -> Workspace {
     let mut ws = Workspace::default();
-    ws.grid = CellGrid::default();
     ws.grid.build(&ps.pos, cfg.search_radius);
-    ws.nbr = NeighborLists::default();
     ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
     ws.v_star = vec![[0.0; 2]; ps.len()];
     ws.u_div = vec![[0.0; 2]; ps.len()];
@@ -64,11 +69,19 @@ fn setup(ps: &Particles, cfg: &Config) -> Workspace {
 /// Particle nearest the centre of the cloud.
 fn centre_particle(ps: &Particles) -> usize {
     (0..ps.len())
-        .min_by(|&a, &b| norm(sub(ps.pos[a], [0.15, 0.15])).total_cmp(&norm(sub(ps.pos[b], [0.15, 0.15]))))
+        .min_by(|&a, &b| {
+            norm(sub(ps.pos[a], [0.15, 0.15])).total_cmp(&norm(sub(ps.pos[b], [0.15, 0.15])))
+        })
         .unwrap()
 }
 
-fn apply_row(ps: &Particles, cfg: &Config, ws: &Workspace, i: usize, f: impl Fn([f64; 2]) -> f64) -> (f64, f64) {
+fn apply_row(
+    ps: &Particles,
+    cfg: &Config,
+    ws: &Workspace,
+    i: usize,
+    f: impl Fn([f64; 2]) -> f64,
+) -> (f64, f64) {
     let mut row = Vec::new();
     let b = rankine_row(ps, ws, cfg, 1e-3, i, &mut Scratch::default(), &mut row);
     (row.iter().map(|&(j, c)| c * f(ps.pos[j as usize])).sum(), b)
@@ -84,7 +97,10 @@ fn linear_pressure_gives_zero_row_on_jittered_particles() {
         let i = centre_particle(&ps);
         let (v, _) = apply_row(&ps, &cfg, &ws, i, |p| 1000.0 + 3.0e4 * p[0] - 7.0e4 * p[1]);
         // round-off relative to the row's largest term (|c| ~ 1/dx², |p| ~ 1e4)
-        assert!(v.abs() < 1e-6 * 1e4 / (dx * dx), "seed {seed}: row of a linear field = {v}");
+        assert!(
+            v.abs() < 1e-6 * 1e4 / (dx * dx),
+            "seed {seed}: row of a linear field = {v}"
+        );
         // constants too, in both centre-term variants
         let cfg2 = test_config(dx, Interpolation::Mls, CentreTerm::Particle);
         let (c, _) = apply_row(&ps, &cfg2, &ws, i, |_| 5.0);
@@ -111,13 +127,22 @@ fn quadratic_pressure_row_converges_to_the_laplacian() {
         let cfg = test_config(dx, Interpolation::MlsQuadratic, CentreTerm::Interpolated);
         let ps = cloud(dx, 11);
         let ws = setup(&ps, &cfg);
-        let idx: Vec<usize> = (0..ps.len()).filter(|&i| norm(sub(ps.pos[i], [0.15, 0.15])) < 0.05).collect();
-        let e = idx.iter().map(|&i| (apply_row(&ps, &cfg, &ws, i, f).0 + 164.0 * f(ps.pos[i])).abs()).sum::<f64>() / idx.len() as f64;
+        let idx: Vec<usize> = (0..ps.len())
+            .filter(|&i| norm(sub(ps.pos[i], [0.15, 0.15])) < 0.05)
+            .collect();
+        let e = idx
+            .iter()
+            .map(|&i| (apply_row(&ps, &cfg, &ws, i, f).0 + 164.0 * f(ps.pos[i])).abs())
+            .sum::<f64>()
+            / idx.len() as f64;
         errs.push(e / 164.0);
     }
     eprintln!("sin·cos row: mean relative error at dx = 0.02, 0.01, 0.005: {errs:?}");
     // first order in dx on jittered particles (quadratic-MLS error O(h³) over the signal O(R_I²))
-    assert!(errs[1] < 0.65 * errs[0] && errs[2] < 0.65 * errs[1], "no convergence: {errs:?}");
+    assert!(
+        errs[1] < 0.65 * errs[0] && errs[2] < 0.65 * errs[1],
+        "no convergence: {errs:?}"
+    );
     // The linear-basis MLS does not converge for a quadratic: its smoothing error scales with
     // dx² like the signal R_I². Measured, so that the choice of basis stays informed.
     let cfg = test_config(0.01, Interpolation::Mls, CentreTerm::Interpolated);
@@ -156,7 +181,10 @@ fn interior_rows_sum_to_zero() {
         rankine_row(&ps, &ws, &cfg, 1e-3, i, &mut Scratch::default(), &mut row);
         let s: f64 = row.iter().map(|e| e.1).sum();
         let big = row.iter().map(|e| e.1.abs()).fold(0.0, f64::max);
-        assert!(s.abs() < 1e-10 * big, "{interp:?}: row sum {s}, largest {big}");
+        assert!(
+            s.abs() < 1e-10 * big,
+            "{interp:?}: row sum {s}, largest {big}"
+        );
         assert!(row.len() > 20, "row has {} entries", row.len());
     }
 }
