@@ -66,6 +66,8 @@
 //! [effects]                      # optional; an effect not named here is OFF
 //! viscosity = { kind = "laminar", nu = 1.0e-6 }       # nu: m^2/s, required, > 0
 //! shifting = { kind = "lind2012", coefficient = 2.0 } # coefficient: required, in (0, 20]
+//! collision = { kind = "ma_zhou_2009", distance = 0.5, restitution = 1.0 }
+//!                                # distance: of spacing, default 0.5, in (0, 1]; restitution: default 1, in [0, 1]
 //!
 //! [[sensor]]                     # zero or more
 //! name = "front"                 # required, unique, [A-Za-z0-9_]+
@@ -261,6 +263,18 @@ pub struct RawSolver {
 pub struct RawEffects {
     pub viscosity: Option<RawViscosity>,
     pub shifting: Option<RawShifting>,
+    pub collision: Option<RawCollision>,
+}
+
+/// `collision = { kind = "ma_zhou_2009", distance = 0.5, restitution = 1.0 }`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RawCollision {
+    #[serde(rename = "ma_zhou_2009")]
+    MaZhou2009 {
+        distance: Option<f64>,
+        restitution: Option<f64>,
+    },
 }
 
 /// `viscosity = { kind = "...", ... }`

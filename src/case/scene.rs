@@ -186,6 +186,18 @@ pub enum LinearSolverChoice {
 pub struct Effects {
     pub viscosity: Option<Viscosity>,
     pub shifting: Option<Shifting>,
+    pub collision: Option<Collision>,
+}
+
+/// The collision model of the MLPG_R code (Ma & Zhou 2009, `collision_v1.f95`): two fluid
+/// particles closer than `distance`·Δx that approach each other exchange the approaching part
+/// of their relative velocity.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Collision {
+    /// Trigger distance over spacing (in (0, 1]).
+    pub distance: f64,
+    /// Restitution coefficient (in [0, 1]; 1 = elastic exchange, as in the MLPG_R code).
+    pub restitution: f64,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]

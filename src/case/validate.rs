@@ -73,8 +73,11 @@ pub mod defaults {
     /// Provisional: the seed's 0.90.
     pub const FS_ALPHA: f64 = 0.9;
     /// `pressure.free_surface.offcentre`, five-condition off-centre threshold (dimensionless).
-    /// Provisional: a first guess, to be measured.
-    pub const FS_OFFCENTRE: f64 = 0.2;
+    /// Measured on the resting lattice (Wendland C2, h = 1.3Δx): 0.215 for the top layer, 0.008
+    /// for the second, 0 below. 0.1 sits between them; the umbrella and slab tests then decide
+    /// the candidates whose density ratio is above α. (0.2 let disordered surface particles
+    /// through as interior, and their rows gave −160 kPa in the wide dam break.)
+    pub const FS_OFFCENTRE: f64 = 0.1;
     /// `pressure.free_surface.sparse_count`, five-condition count threshold (particles).
     /// Provisional: the seed's 2.
     pub const FS_SPARSE_COUNT: usize = 2;
@@ -727,9 +730,35 @@ fn effects(c: &mut Checker, e: Option<&RawEffects>) -> Option<Effects> {
             )
             .map(|coefficient| Some(Shifting { coefficient })),
     };
+    let collision = match e.collision {
+        None => Some(None),
+        Some(RawCollision::MaZhou2009 {
+            distance,
+            restitution,
+        }) => {
+            let d = c.real(
+                "effects.collision.distance",
+                distance.unwrap_or(0.5),
+                open_closed(0.0, 1.0),
+            );
+            let e = c.real(
+                "effects.collision.restitution",
+                restitution.unwrap_or(1.0),
+                closed(0.0, 1.0),
+            );
+            match (d, e) {
+                (Some(distance), Some(restitution)) => Some(Some(Collision {
+                    distance,
+                    restitution,
+                })),
+                _ => None,
+            }
+        }
+    };
     Some(Effects {
         viscosity: viscosity?,
         shifting: shifting?,
+        collision: collision?,
     })
 }
 
@@ -1111,6 +1140,10 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
                 .map(|v| RawViscosity::Laminar { nu: v.nu }),
             shifting: s.effects.shifting.map(|sh| RawShifting::Lind2012 {
                 coefficient: sh.coefficient,
+            }),
+            collision: s.effects.collision.map(|c| RawCollision::MaZhou2009 {
+                distance: Some(c.distance),
+                restitution: Some(c.restitution),
             }),
         }),
         sensor: (!s.sensors.is_empty()).then_some(sensors),

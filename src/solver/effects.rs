@@ -57,7 +57,7 @@ pub fn predict_viscosity(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
 
 /// Fickian particle shifting of Lind, Xu, Stansby & Rogers (2012), with the diffusion
 /// coefficient of Skillen et al. (2013): δr_i = −D ∇C_i, D = A h |u_i| Δt, ∇C_i = Σ_j V_j ∇_iW_ij.
-/// At and next to the free surface only the tangential part is kept, δr ← (I − n⊗n)δr with
+/// On free-surface particles only the tangential part is kept, δr ← (I − n⊗n)δr with
 /// n = −∇C/|∇C| (Lind et al. 2012), so the surface is not pushed outward. Shifts are capped at
 /// 0.2h. Fields are not Taylor-corrected after the shift (the pressure is solved afresh each
 /// step; the velocity correction of Xu et al. 2009 eq. 34 is left out, a small O(δr) error).
@@ -83,7 +83,6 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
             }
             let xi = pos[i];
             let mut gc = [0.0; 2];
-            let mut near_surface = fs[i];
             for &j in ws.nbr.of(i) {
                 let j = j as usize;
                 let d = sub(xi, pos[j]);
@@ -91,14 +90,13 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
                 if r >= support {
                     continue;
                 }
-                near_surface |= fs[j];
                 let c = k.dw_over_r(r) * vol[j];
                 gc[0] += c * d[0];
                 gc[1] += c * d[1];
             }
             let dcoef = coefficient * k.h * norm(vel[i]) * dt;
             let mut dr = [-dcoef * gc[0], -dcoef * gc[1]];
-            if near_surface {
+            if fs[i] {
                 let g = norm(gc);
                 if g > 0.0 {
                     let n = [-gc[0] / g, -gc[1] / g];
@@ -122,12 +120,15 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
 }
 
 /// Keeps fluid particles in front of the wall surface (a position clamp in the spirit of the
-/// MLPG_R collision model, METHOD.md §1.5). Wall particles stand Δx/2 behind the wall surface
-/// (see [`crate::geometry`]); a fluid particle closer than that to its nearest wall particle,
-/// measured along the wall normal, is moved back onto the surface and loses the part of its
-/// velocity (relative to the wall) that points into the wall.
+/// MLPG_R collision model, METHOD.md §1.5). Wall particles stand a half spacing behind the wall
+/// surface (see [`crate::geometry`]). For every wall particle within 2Δx that the fluid
+/// particle stands in front of (tangential offset below 0.75Δx), a fluid particle closer than
+/// that offset, measured along the wall normal, is moved back onto the surface and loses the
+/// part of its velocity (relative to the wall) that points into the wall. Checking every such
+/// wall particle, not just the nearest, keeps corners tight.
 pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
     let reach = 2.0 * cfg.dx;
+    let side = 0.75 * cfg.dx;
     let Particles {
         pos,
         vel,
@@ -137,59 +138,44 @@ pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
         ..
     } = ps;
     let (kind, normal, offset) = (&*kind, &*normal, &*surface_offset);
-    let pos_snapshot: &mut [[f64; 2]] = pos;
-    // Find each fluid particle's nearest wall particle (read-only pass), then clamp.
-    let nearest: Vec<Option<usize>> = (0..pos_snapshot.len())
-        .into_par_iter()
-        .map(|i| {
-            if kind[i] != Kind::Fluid {
-                return None;
-            }
-            let xi = pos_snapshot[i];
-            let mut best = None;
-            let mut bd = reach;
-            for &j in ws.nbr.of(i) {
-                let j = j as usize;
-                if kind[j] == Kind::Wall {
-                    let d = norm(sub(xi, pos_snapshot[j]));
-                    if d < bd {
-                        bd = d;
-                        best = Some(j);
-                    }
-                }
-            }
-            best
-        })
-        .collect();
-    let wall_state: Vec<([f64; 2], [f64; 2])> = nearest
-        .iter()
-        .map(|w| {
-            w.map(|w| (pos_snapshot[w], vel[w]))
-                .unwrap_or(([0.0; 2], [0.0; 2]))
-        })
-        .collect();
-    let clamped: usize = pos_snapshot
+    let walls: Vec<([f64; 2], [f64; 2])> = (0..pos.len()).map(|j| (pos[j], vel[j])).collect();
+    let clamped: usize = pos
         .par_iter_mut()
         .zip(vel.par_iter_mut())
         .enumerate()
         .map(|(i, (x, v))| {
-            let Some(w) = nearest[i] else { return 0 };
-            let (xw, uw) = wall_state[i];
-            let n = normal[w];
-            let depth = -dot(sub(*x, xw), n); // distance in front of the wall particle
-            let gap = offset[w];
-            if depth >= gap {
+            if kind[i] != Kind::Fluid {
                 return 0;
             }
-            let push = gap - depth;
-            x[0] -= push * n[0];
-            x[1] -= push * n[1];
-            let vn = dot(sub(*v, uw), n);
-            if vn > 0.0 {
-                v[0] -= vn * n[0];
-                v[1] -= vn * n[1];
+            let mut hit = 0;
+            for &w in ws.nbr.of(i) {
+                let w = w as usize;
+                if kind[w] != Kind::Wall {
+                    continue;
+                }
+                let (xw, uw) = walls[w];
+                let d = sub(*x, xw);
+                if norm(d) > reach {
+                    continue;
+                }
+                let n = normal[w];
+                let depth = -dot(d, n); // distance in front of the wall particle
+                let tangential = norm([d[0] + depth * n[0], d[1] + depth * n[1]]);
+                let gap = offset[w];
+                if tangential > side || depth >= gap {
+                    continue;
+                }
+                let push = gap - depth;
+                x[0] -= push * n[0];
+                x[1] -= push * n[1];
+                let vn = dot(sub(*v, uw), n);
+                if vn > 0.0 {
+                    v[0] -= vn * n[0];
+                    v[1] -= vn * n[1];
+                }
+                hit = 1;
             }
-            1
+            hit
         })
         .sum();
     ws.n_clamped = clamped;
@@ -249,4 +235,49 @@ pub fn time_step(
         why = DtLimit::Target;
     }
     (dt, why)
+}
+
+/// The particle collision model of the MLPG_R code (Ma & Zhou 2009; `collision_v1.f95`):
+/// two fluid particles closer than `distance`·Δx whose relative velocity brings them together
+/// exchange the approaching normal part of it, scaled by (1 + e)/2 (e = 1: the normal
+/// components are swapped, as in an elastic collision of equal masses). Contributions are
+/// computed from the velocities before the stage, so the result does not depend on order,
+/// and momentum is conserved pair by pair.
+pub fn collide(ps: &mut Particles, ws: &Workspace, cfg: &Config, distance: f64, restitution: f64) {
+    let dmin = distance * cfg.dx;
+    let f = 0.5 * (1.0 + restitution);
+    let Particles { pos, vel, kind, .. } = ps;
+    let (pos, kind) = (&*pos, &*kind);
+    let old: &[[f64; 2]] = vel;
+    let dv: Vec<[f64; 2]> = (0..pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let mut acc = [0.0; 2];
+            if kind[i] != Kind::Fluid {
+                return acc;
+            }
+            for &j in ws.nbr.of(i) {
+                let j = j as usize;
+                if kind[j] != Kind::Fluid {
+                    continue;
+                }
+                let d = sub(pos[i], pos[j]);
+                let r = norm(d);
+                if r >= dmin || r == 0.0 {
+                    continue;
+                }
+                let n = [d[0] / r, d[1] / r];
+                let vn = dot(sub(old[i], old[j]), n);
+                if vn < 0.0 {
+                    acc[0] -= f * vn * n[0];
+                    acc[1] -= f * vn * n[1];
+                }
+            }
+            acc
+        })
+        .collect();
+    vel.par_iter_mut().zip(dv.par_iter()).for_each(|(v, d)| {
+        v[0] += d[0];
+        v[1] += d[1];
+    });
 }

@@ -28,21 +28,53 @@ use crate::case::FreeSurfaceMethod;
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
-/// Fills `ws.alpha` with the kernel-sum density ratio of every particle at its position.
+/// Marks which particles the free-surface test sees (`ws.visible`): every fluid particle, the
+/// wall particles with a fluid particle within 1.5Δx, and the dummies of those. Boundary
+/// particles far from any water (a side wall above the water line) stand for air, not for
+/// water; counting them would hide the surface particles that touch the wall.
+pub fn visibility(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
+    let n = ps.len();
+    let reach = 1.2 * cfg.dx;
+    let mut vis = std::mem::take(&mut ws.visible);
+    vis.resize(n, false);
+    vis.par_iter_mut().enumerate().for_each(|(i, v)| {
+        *v = match ps.kind[i] {
+            Kind::Fluid => true,
+            Kind::Wall => ws.nbr.of(i).iter().any(|&j| {
+                ps.kind[j as usize] == Kind::Fluid
+                    && norm(sub(ps.pos[j as usize], ps.pos[i])) < reach
+            }),
+            Kind::Dummy => false,
+        };
+    });
+    for i in 0..n {
+        if ps.kind[i] == Kind::Dummy {
+            vis[i] = vis[ps.parent[i] as usize];
+        }
+    }
+    ws.visible = vis;
+}
+
+/// Fills `ws.alpha` with the kernel-sum density ratio of every particle over the particles
+/// the free-surface test sees (see [`visibility`]).
 pub fn density_ratio(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
     let k = &cfg.kernel;
     let w0 = k.w(0.0);
-    ws.alpha.resize(ps.len(), 0.0);
-    ws.alpha.par_iter_mut().enumerate().for_each(|(i, a)| {
+    let mut alpha = std::mem::take(&mut ws.alpha);
+    alpha.resize(ps.len(), 0.0);
+    let ws_ref: &Workspace = ws;
+    alpha.par_iter_mut().enumerate().for_each(|(i, a)| {
         let xi = ps.pos[i];
-        let s: f64 = ws
+        let s: f64 = ws_ref
             .nbr
             .of(i)
             .iter()
+            .filter(|&&j| ws_ref.visible[j as usize])
             .map(|&j| k.w(norm(sub(ps.pos[j as usize], xi))) * ps.vol[j as usize])
             .sum();
         *a = (s + w0 * ps.vol[i]) / cfg.lattice_sum;
     });
+    ws.alpha = alpha;
 }
 
 /// Flags the free-surface fluid particles into `ps.free_surface` and the clearly interior
@@ -103,7 +135,7 @@ fn five_condition(
         let j = j as usize;
         let d = sub(ps.pos[j], xi);
         let r = norm(d);
-        if r >= support {
+        if r >= support || !ws.visible[j] {
             continue;
         }
         if ps.kind[j] == Kind::Fluid {
@@ -135,6 +167,9 @@ fn five_condition(
     let slab_half = 0.4 * support;
     for &j in ws.nbr.of(i) {
         let j = j as usize;
+        if !ws.visible[j] {
+            continue;
+        }
         let xj = ps.pos[j];
         let d = sub(xj, xi);
         let r = norm(d);
@@ -170,7 +205,7 @@ pub fn position_divergence(ps: &Particles, ws: &Workspace, cfg: &Config, i: usiz
         let j = j as usize;
         let d = sub(xi, ps.pos[j]);
         let r = norm(d);
-        if r >= cfg.kernel.support() {
+        if r >= cfg.kernel.support() || !ws.visible[j] {
             continue;
         }
         fluid |= ps.kind[j] == Kind::Fluid;

@@ -107,6 +107,8 @@ pub struct Workspace {
     pub v_old: Vec<[f64; 2]>,
     /// Predicted velocity u* (walls and dummies: the wall velocity), m/s.
     pub v_star: Vec<[f64; 2]>,
+    /// Particles the free-surface test sees: fluid, and walls (with their dummies) near water.
+    pub visible: Vec<bool>,
     /// Kernel-sum density ratio at rⁿ (1 for a fully supported particle at rest).
     pub alpha: Vec<f64>,
     /// Kernel-sum density ratio at r* (only filled when γ > 0).

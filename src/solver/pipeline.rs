@@ -124,6 +124,7 @@ impl Pipeline {
             }
         };
         stages.push(stage(fs_name, |ps, ws, cfg, _| {
+            free_surface::visibility(ps, ws, cfg);
             free_surface::density_ratio(ps, ws, cfg);
             free_surface::identify(ps, ws, cfg);
             Ok(())
@@ -191,6 +192,15 @@ impl Pipeline {
                 "particle shifting (Lind et al. 2012)",
                 move |ps, ws, cfg, clock| {
                     effects::shift(ps, ws, cfg, clock, s.coefficient);
+                    Ok(())
+                },
+            ));
+        }
+        if let Some(c) = scene.effects.collision {
+            stages.push(stage(
+                "particle collision (Ma & Zhou 2009)",
+                move |ps, ws, cfg, _| {
+                    effects::collide(ps, ws, cfg, c.distance, c.restitution);
                     Ok(())
                 },
             ));

@@ -14,8 +14,9 @@
 //! default −p_I is also taken from the interpolant at x_I, as the MLPG_R code does, so that
 //! the interpolant's smoothing error cancels (METHOD.md §1.3 item 3). Rows are scaled by
 //! 4/R_I², so they read as a Laplacian: Σ_j c_Ij p_j with c_Ij = (4/R_I²)[(1/M)Σ_k φ_kj − φ_Ij].
-//! The density term is applied only where the kernel sum is not truncated (clearly interior
-//! particles), since a truncated sum near the surface would read as a spurious expansion.
+//! Where the kernel sum may be truncated (within the support of a free-surface particle) the
+//! density term acts on compression only, since a truncated sum reads as a spurious expansion;
+//! clearly interior particles get it both ways.
 //!
 //! The velocity interpolated at the circle points is the fluid's u*; wall and dummy particles
 //! lend it the fluid's u* extrapolated to the wall (the Shepard average of the fluid around
@@ -103,7 +104,14 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
                     row.push((i as u32, scale_dirichlet));
                     *b = 0.0;
                 }
-                Kind::Fluid => *b = rankine_row(ps, ws_ref, cfg, dt, i, sc, row),
+                Kind::Fluid => {
+                    *b = rankine_row(ps, ws_ref, cfg, dt, i, sc, row);
+                    if !diagonal_is_sound(row, i) {
+                        row.clear();
+                        row.push((i as u32, scale_dirichlet));
+                        *b = 0.0;
+                    }
+                }
                 Kind::Wall => *b = wall_row(ps, ws_ref, cfg, i, row),
                 Kind::Dummy => {
                     let w = ps.parent[i] as usize;
@@ -126,6 +134,23 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
     }
     ws.rows = rows;
     ws.rhs = rhs;
+}
+
+/// Guard on an interior row: the diagonal must be negative and carry at least 30 % of the
+/// off-diagonal weight (a fully supported particle has 84–89 %, measured). A weaker or
+/// positive diagonal means the particle's circle points are mostly extrapolated — a surface
+/// particle the free-surface test missed — and its row would give wild pressures (−160 kPa
+/// was seen in the wide dam break); such a row becomes p = 0, like the surface.
+fn diagonal_is_sound(row: &[(u32, f64)], i: usize) -> bool {
+    let (mut diag, mut off) = (0.0, 0.0);
+    for &(j, c) in row {
+        if j as usize == i {
+            diag += c;
+        } else {
+            off += c.abs();
+        }
+    }
+    diag < -0.3 * off
 }
 
 /// The scaled Rankine-source row of interior fluid particle `i`; returns its right-hand side.
@@ -183,8 +208,15 @@ fn rankine_row(
     );
     // (4/R²)(1−γ)(ρ/Δt)(R/(2M))Σ_k u*_k·n_k = (1−γ)(ρ/Δt)(2/(R M))Σ_k u*_k·n_k
     let mut b = (1.0 - cfg.gamma) * (cfg.rho0 / dt) * 2.0 / (r * m as f64) * div;
-    if cfg.gamma > 0.0 && ws.interior[i] {
-        b += cfg.gamma * cfg.rho0 * (1.0 - ws.alpha_star[i]) / (dt * dt);
+    if cfg.gamma > 0.0 {
+        // Near the surface the kernel sum is truncated, so a density ratio below 1 there is
+        // not an expansion; a ratio above 1 is compression wherever it is.
+        let err = if ws.interior[i] {
+            1.0 - ws.alpha_star[i]
+        } else {
+            (1.0 - ws.alpha_star[i]).min(0.0)
+        };
+        b += cfg.gamma * cfg.rho0 * err / (dt * dt);
     }
     b
 }
@@ -216,7 +248,6 @@ pub fn wall_values(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clo
             }
             let xi = ps.pos[i];
             let (mut s, mut u) = (0.0, [0.0; 2]);
-            let (mut nearest, mut nearest_fs) = (f64::INFINITY, false);
             for &j in ws_ref.nbr.of(i) {
                 let j = j as usize;
                 if ps.kind[j] != Kind::Fluid {
@@ -228,23 +259,19 @@ pub fn wall_values(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clo
                     s += w;
                     u[0] += w * ws_ref.v_star[j][0];
                     u[1] += w * ws_ref.v_star[j][1];
-                    if r < nearest {
-                        nearest = r;
-                        nearest_fs = ps.free_surface[j];
-                    }
                 }
             }
-            // Wet when fluid is near and the nearest fluid particle is not on the free surface:
-            // a wall particle level with or above the water line is at atmospheric pressure
-            // (like the MLPG_R code's dry wall nodes); extrapolating the hydrostatic line above
-            // the surface would put suction on the wall there.
+            // Wet when any fluid particle is within the support. A wall particle just above the
+            // water line then carries the hydrostatic line continued above the surface (slightly
+            // negative): that is what keeps the surface particle beside the wall in balance. Setting
+            // it to 0 instead (tried) puts a kink in p at the wall–surface corner, and the resting
+            // tank starts to move from its corners (KE ~1e-4 ρgd³ after 2 s, growing); with the
+            // continued line the resting tank is an equilibrium to round-off (KE ~1e-19 ρgd³).
             if s > 0.0 {
                 let uf = [u[0] / s, u[1] / s];
                 *ud = uf;
-                if !nearest_fs {
-                    *wt = true;
-                    *g = cfg.rho0 / dt * dot(ps.normal[i], sub(uf, ps.vel[i]));
-                }
+                *wt = true;
+                *g = cfg.rho0 / dt * dot(ps.normal[i], sub(uf, ps.vel[i]));
             }
         });
     // dummies carry their wall particle's extrapolated fluid velocity
