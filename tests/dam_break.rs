@@ -1,9 +1,15 @@
-//! Dam break of a square column against Martin & Moyce (1952), n² = 1 (the seed's Fig. 1),
-//! at the resolution of `cases/dam_break_square.toml` (a/40, 1600 fluid particles).
+//! Dam breaks against experiment.
 //!
-//! Gates (issue 2): front Z = x/a within 0.15 of the experiment for T = t√(g/a) ≤ 2, and the
-//! column height within 0.1, after one time shift of at most 0.2 in T applied to the
-//! simulation (the experiment's gate opening delays its early points; METHOD.md §5.1).
+//! * Square column against Martin & Moyce (1952), n² = 1 (the seed's Fig. 1), at the resolution
+//!   of `cases/dam_break_square.toml` (a/40, 1600 fluid particles). Gates (issue 2): front
+//!   Z = x/a within 0.15 of the experiment for T = t√(g/a) ≤ 2, and the column height within
+//!   0.1, after one time shift of at most 0.2 in T applied to the simulation (the
+//!   experiment's gate opening delays its early points; METHOD.md §5.1).
+//! * The Zhou/Buchner 2H × H column (`cases/dam_break_wide.toml`) at H/30: the first impact on
+//!   P1 (the time p1 first exceeds 0.25 ρgH) within 0.15 in t√(g/H) of Buchner's, and the
+//!   plateau after it (the mean over t√(g/H) ∈ [3, 5]) within 40 % of Buchner's mean over the
+//!   same window. The plateau is measured 36 % low at this resolution: the 40 % gate catches
+//!   regressions, it does not claim agreement (see README, *Status*).
 
 use isph_r::Simulation;
 use isph_r::case;
@@ -11,7 +17,6 @@ use isph_r::output::reference::{interpolate, read_columns};
 use std::path::Path;
 
 #[test]
-#[ignore = "marginally stable: the run blows up (a splash particle's velocity spikes) for some step sequences; issue 2 stays open until it does not"]
 fn square_dam_break_front_and_height_match_martin_moyce() {
     let scene = case::load(
         Path::new("cases/dam_break_square.toml"),
@@ -63,4 +68,57 @@ fn square_dam_break_front_and_height_match_martin_moyce() {
     assert!(h_err <= 0.1, "height error {h_err} (shift {shift})");
     // the column starts exactly at Z = 1 and the front only advances
     assert!((front[0].1 - 1.0).abs() < 0.05);
+}
+
+#[test]
+fn wide_dam_break_p1_impact_and_plateau_against_buchner() {
+    let scene = case::load(
+        Path::new("cases/dam_break_wide.toml"),
+        &["particles.spacing=0.02".into(), "time.end=1.25".into()],
+    )
+    .unwrap();
+    let h = scene.fluid_blocks[0].y[1];
+    let tc = (h / 9.81_f64).sqrt();
+    let ps = scene.fluid.density * 9.81 * h;
+    let end = scene.time.end;
+    let mut sim = Simulation::new(scene);
+    let k = sim.sensors().iter().position(|s| s.name == "p1").unwrap();
+    let mut p1 = Vec::new();
+    sim.run_until(end, |_, r| {
+        p1.push((r.time / tc, r.readings[k].unwrap() / ps))
+    })
+    .unwrap();
+    let (te, pe) = read_columns(
+        Path::new("tests/data/buchner_2002_dam_break_pressure_p1.csv"),
+        "t_star",
+        "p_star",
+    )
+    .unwrap();
+    let exp: Vec<(f64, f64)> = te.into_iter().zip(pe).collect();
+    let first_above = |s: &[(f64, f64)]| {
+        let k = s.iter().position(|p| p.1 > 0.25).unwrap();
+        let (a, b) = (s[k - 1], s[k]);
+        a.0 + (0.25 - a.1) * (b.0 - a.0) / (b.1 - a.1)
+    };
+    let (t_sim, t_exp) = (first_above(&p1), first_above(&exp));
+    let window = |s: &[(f64, f64)]| {
+        let v: Vec<f64> = s
+            .iter()
+            .filter(|p| (3.0..=5.0).contains(&p.0))
+            .map(|p| p.1)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (plateau_sim, plateau_exp) = (window(&p1), window(&exp));
+    eprintln!(
+        "wide dam break, H/30: first P1 impact t* = {t_sim:.3} (Buchner {t_exp:.3}); plateau p/ρgH = {plateau_sim:.3} (Buchner {plateau_exp:.3})"
+    );
+    assert!(
+        (t_sim - t_exp).abs() <= 0.15,
+        "impact at t* = {t_sim}, Buchner {t_exp}"
+    );
+    assert!(
+        (plateau_sim / plateau_exp - 1.0).abs() <= 0.4,
+        "plateau {plateau_sim}, Buchner {plateau_exp}"
+    );
 }

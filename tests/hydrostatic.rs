@@ -1,7 +1,9 @@
 //! Hydrostatic tank at rest for 2 s (METHOD.md §8.4): the interior pressure matches ρ g depth,
 //! the water stays still and only the top layer is flagged as free surface.
 //!
-//! Resolution: Δx = 5 mm in 0.3 m of water (60 layers). The remaining pressure error is the
+//! The resting state is a discrete equilibrium: the kinetic energy stays at round-off
+//! (≈ 1e-17 ρgd³, measured). Resolution: Δx = 5 mm in 0.3 m of water (60 layers). The remaining
+//! pressure error is the
 //! p = 0 condition imposed at the centres of the top-layer particles, half a spacing below the
 //! water's surface: an offset of ρgΔx/2 everywhere, first order in Δx (≈ 2.8 % L2 at
 //! Δx = 10 mm, 1.4 % at 5 mm, measured).

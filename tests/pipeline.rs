@@ -19,6 +19,7 @@ fn effects_not_named_are_not_built() {
     let with = stages(&[
         "effects.viscosity={kind=\"laminar\",nu=1e-6}",
         "effects.shifting={kind=\"lind2012\",coefficient=2.0}",
+        "effects.collision={kind=\"ma_zhou_2009\"}",
     ]);
     assert!(
         with.iter().any(|s| s.contains("laminar viscosity")),
@@ -28,7 +29,12 @@ fn effects_not_named_are_not_built() {
         with.iter().any(|s| s.contains("particle shifting")),
         "{with:?}"
     );
-    assert_eq!(with.len(), plain.len() + 2);
+    assert!(
+        with.iter().any(|s| s.contains("particle collision")),
+        "{with:?}"
+    );
+    assert!(!plain.iter().any(|s| s.contains("collision")), "{plain:?}");
+    assert_eq!(with.len(), plain.len() + 3);
     // the predicted density exists only when the density-invariance blend is on
     assert!(plain.iter().any(|s| s.contains("predicted density")));
     assert!(
