@@ -15,5 +15,6 @@ pub mod plot;
 pub mod sensors;
 pub mod simulation;
 pub mod solver;
+pub mod wavemaker;
 
 pub use simulation::{Simulation, StepError, StepReport};
