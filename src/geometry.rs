@@ -20,6 +20,15 @@ pub fn build(scene: &Scene) -> Particles {
             box_walls(&mut ps, length, height, dx, scene.particles.boundary_layers)
         }
     }
+    if let Some(wm) = &scene.wave_maker {
+        piston(
+            &mut ps,
+            wm.x,
+            scene.tank.bounds().y[1],
+            dx,
+            scene.particles.boundary_layers,
+        );
+    }
     for b in &scene.fluid_blocks {
         let (w, h) = (b.x[1] - b.x[0], b.y[1] - b.y[0]);
         let nx = (w / dx).round().max(1.0) as usize;
@@ -96,6 +105,28 @@ fn box_walls(ps: &mut Particles, length: f64, height: f64, dx: f64, layers: usiz
             for l in 1..=layers {
                 ps.push(Kind::Dummy, [x + nx * l as f64 * sb, y], vol, [nx, 0.0], w);
             }
+        }
+    }
+}
+
+/// The piston of a wave maker whose face rests at `x_face`: a vertical line of wall particles
+/// half a spacing behind the face (from half a spacing above the bed up to the tank's height),
+/// outward normal −x, with `layers` dummy layers behind. The bed runs on underneath, so the
+/// corner between piston and bed is closed whatever the piston's position.
+fn piston(ps: &mut Particles, x_face: f64, height: f64, dx: f64, layers: usize) {
+    let nv = (height / dx).round().max(1.0) as usize;
+    let sv = height / nv as f64;
+    let x = x_face - 0.5 * dx;
+    for k in 0..nv {
+        let y = (k as f64 + 0.5) * sv;
+        let w = ps.len() as u32;
+        ps.push(Kind::Wall, [x, y], dx * sv, [-1.0, 0.0], w);
+        ps.surface_offset[w as usize] = 0.5 * dx;
+        ps.piston.push(w);
+        for l in 1..=layers {
+            let d = ps.len() as u32;
+            ps.push(Kind::Dummy, [x - l as f64 * dx, y], dx * sv, [-1.0, 0.0], w);
+            ps.piston.push(d);
         }
     }
 }

@@ -43,6 +43,8 @@ pub struct Particles {
     pub free_surface: Vec<bool>,
     /// Initial particle spacing Δx, m.
     pub dx: f64,
+    /// The wall and dummy particles that move with the piston wave maker (empty without one).
+    pub piston: Vec<u32>,
 }
 
 impl Particles {

@@ -7,11 +7,14 @@
 //!   column's width exactly);
 //! * **column height** — the top of the water at the wall at `wall_x`: the largest y of a
 //!   connected fluid particle within Δx of the wall line, plus Δx/2;
+//! * **wave gauge** — free-surface elevation above the still-water level at `x`: the largest y
+//!   of a connected fluid particle within Δx of the gauge line, plus Δx/2, minus the still-water
+//!   level there (the top of the fluid block under the gauge at t = 0);
 //! * **pressure probe** — pressure at a point, Pa: the linear-basis MLS interpolant over the
 //!   fluid, wall and dummy particles within the kernel support of the point, 0 when no fluid
 //!   particle is within the support (a dry probe).
 
-use crate::case::{Interpolation, SensorKind, SensorSpec};
+use crate::case::{Interpolation, Scene, SensorKind, SensorSpec};
 use crate::particles::{Kind, Particles};
 use crate::solver::interp::weights;
 use crate::solver::{Config, Workspace, norm, sub};
@@ -22,14 +25,26 @@ pub struct Sensor {
     pub name: String,
     pub kind: SensorKind,
     pub every: usize,
+    /// Still-water level under a wave gauge, m (0 for other sensors).
+    still_level: f64,
 }
 
 impl Sensor {
-    pub fn from_spec(s: &SensorSpec) -> Self {
+    pub fn from_spec(s: &SensorSpec, scene: &Scene) -> Self {
+        let still_level = match s.kind {
+            SensorKind::WaveGauge { x } => scene
+                .fluid_blocks
+                .iter()
+                .filter(|b| b.x[0] <= x && x <= b.x[1])
+                .map(|b| b.y[1])
+                .fold(scene.tank.bounds().y[0], f64::max),
+            _ => 0.0,
+        };
         Self {
             name: s.name.clone(),
             kind: s.kind,
             every: s.every,
+            still_level,
         }
     }
 
@@ -46,6 +61,7 @@ impl Sensor {
             SensorKind::SurgeFront { .. } => "surge front",
             SensorKind::ColumnHeight { .. } => "column height",
             SensorKind::PressureProbe { .. } => "pressure probe",
+            SensorKind::WaveGauge { .. } => "wave gauge",
         }
     }
 
@@ -86,6 +102,14 @@ impl Sensor {
                     - cfg.bounds[2]
             }
             SensorKind::PressureProbe { position } => probe_pressure(ps, ws, cfg, position),
+            SensorKind::WaveGauge { x } => {
+                ps.fluid()
+                    .filter(|&i| (ps.pos[i][0] - x).abs() < dx && connected(i))
+                    .map(|i| ps.pos[i][1])
+                    .fold(f64::NAN, f64::max)
+                    + 0.5 * dx
+                    - self.still_level
+            }
         }
     }
 }

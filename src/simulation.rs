@@ -62,8 +62,12 @@ impl Simulation {
     pub fn new(scene: Scene) -> Self {
         let cfg = Config::from_scene(&scene);
         let ps = geometry::build(&scene);
-        let pipeline = Pipeline::build(&scene);
-        let sensors = scene.sensors.iter().map(Sensor::from_spec).collect();
+        let pipeline = Pipeline::build(&scene, &ps);
+        let sensors = scene
+            .sensors
+            .iter()
+            .map(|s| Sensor::from_spec(s, &scene))
+            .collect();
         let mut ws = Workspace::default();
         ws.grid.build(&ps.pos, cfg.search_radius);
         ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);

@@ -117,6 +117,7 @@ pub struct RawCase {
     /// `[[sensor]]`
     pub sensor: Option<Vec<RawSensor>>,
     pub output: Option<RawOutput>,
+    pub wave_maker: Option<RawWaveMaker>,
 }
 
 /// `[time]`
@@ -315,6 +316,29 @@ pub enum RawSensor {
         position: Vec<f64>,
         reference: Option<RawReference>,
     },
+    WaveGauge {
+        name: String,
+        every: Option<i64>,
+        x: f64,
+        reference: Option<RawReference>,
+    },
+}
+
+/// `[wave_maker]`: a piston wave maker at the left of the water.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RawWaveMaker {
+    /// Goring (1978) solitary-wave paddle law.
+    Goring { x: f64, height: f64, depth: f64 },
+    /// Ramped sinusoidal stroke.
+    Sinusoidal {
+        x: f64,
+        amplitude: f64,
+        period: f64,
+        ramp: Option<f64>,
+    },
+    /// Positions (and optionally velocities) from a CSV file.
+    TimeSeries { x: f64, file: String },
 }
 
 /// `[sensor.reference]`

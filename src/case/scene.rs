@@ -23,6 +23,8 @@ pub struct Scene {
     pub effects: Effects,
     pub sensors: Vec<SensorSpec>,
     pub output: OutputSpec,
+    /// The piston wave maker, when the scene has one.
+    pub wave_maker: Option<WaveMaker>,
     /// Directory the case file was read from; relative paths in the case (reference data)
     /// are resolved against it when they do not exist relative to the working directory.
     #[serde(skip)]
@@ -248,10 +250,62 @@ pub enum SensorKind {
     ColumnHeight { wall_x: f64 },
     /// Pressure at a point, interpolated from nearby particles, Pa.
     PressureProbe { position: [f64; 2] },
+    /// Free-surface elevation above the still-water level at `x`, m.
+    WaveGauge { x: f64 },
 }
 
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct OutputSpec {
     /// Simulated times (s, within [0, end]) at which particle snapshots are drawn.
     pub snapshots: Vec<f64>,
+}
+
+/// A piston wave maker: a vertical wall whose face rests at `x` and moves by the motion's
+/// displacement.
+#[derive(Debug, Clone, Serialize)]
+pub struct WaveMaker {
+    /// Rest position of the piston face, m.
+    pub x: f64,
+    pub motion: PistonMotionSpec,
+}
+
+#[derive(Debug, Clone, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PistonMotionSpec {
+    /// Goring (1978) solitary wave of height H in water of depth d, m.
+    Goring { height: f64, depth: f64 },
+    /// x = A sin(2πt/T) with a start-up ramp, m, s, s.
+    Sinusoidal {
+        amplitude: f64,
+        period: f64,
+        ramp: f64,
+    },
+    /// A CSV time series (t, x[, u]); the samples were read and checked at validation.
+    TimeSeries {
+        file: PathBuf,
+        #[serde(skip)]
+        samples: Vec<(f64, f64, Option<f64>)>,
+    },
+}
+
+impl PistonMotionSpec {
+    /// The motion law this spec describes (the values were validated with the case).
+    pub fn build(&self, gravity: f64) -> Box<dyn crate::wavemaker::PistonMotion> {
+        use crate::wavemaker::{Goring1978, Sinusoidal, TimeSeries};
+        match self {
+            Self::Goring { height, depth } => Box::new(
+                Goring1978::new(*height, *depth, gravity).expect("validated Goring parameters"),
+            ),
+            Self::Sinusoidal {
+                amplitude,
+                period,
+                ramp,
+            } => Box::new(
+                Sinusoidal::new(*amplitude, *period, *ramp).expect("validated sinusoid parameters"),
+            ),
+            Self::TimeSeries { samples, .. } => {
+                Box::new(TimeSeries::from_samples(samples.clone()).expect("validated time series"))
+            }
+        }
+    }
 }

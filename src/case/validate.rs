@@ -290,6 +290,131 @@ fn is_name(s: &str, extra: &[char]) -> bool {
 // ---------------------------------------------------------------------------------------------
 // Validation.
 
+/// `[wave_maker]`: the piston's rest position must be inside the tank, with room behind it for
+/// its dummy layers and the stroke, and all the water in front of it.
+fn wave_maker(
+    c: &mut Checker,
+    w: Option<&RawWaveMaker>,
+    tank: Option<&Tank>,
+    blocks: Option<&[Rect]>,
+    base_dir: &Path,
+) -> Option<Option<WaveMaker>> {
+    let Some(w) = w else { return Some(None) };
+    const P: &str = "wave_maker";
+    let x = match w {
+        RawWaveMaker::Goring { x, .. }
+        | RawWaveMaker::Sinusoidal { x, .. }
+        | RawWaveMaker::TimeSeries { x, .. } => *x,
+    };
+    let mut x = c.real(&format!("{P}.x"), x, ANY);
+    if let (Some(xv), Some(t)) = (x, tank) {
+        let b = t.bounds();
+        if xv <= b.x[0] || xv >= b.x[1] {
+            c.push(
+                format!("{P}.x"),
+                num(xv),
+                format!("inside the tank's x-range ({}, {}) m", b.x[0], b.x[1]),
+            );
+            x = None;
+        }
+    }
+    if let (Some(xv), Some(bl)) = (x, blocks) {
+        for (i, b) in bl.iter().enumerate() {
+            if b.x[0] < xv - d::GEOMETRY_TOLERANCE {
+                c.push(
+                    format!("fluid_block[{i}].x"),
+                    nums(&b.x),
+                    format!("in front of the wave maker (x0 >= wave_maker.x = {xv} m)"),
+                );
+            }
+        }
+    }
+    let motion = match w {
+        RawWaveMaker::Goring { height, depth, .. } => {
+            let h = c.real(&format!("{P}.height"), *height, POSITIVE);
+            let dd = c.real(&format!("{P}.depth"), *depth, POSITIVE);
+            match (h, dd) {
+                (Some(h), Some(dd)) if h / dd >= 0.8 => {
+                    c.push(
+                        format!("{P}.height"),
+                        num(h),
+                        format!(
+                            "below 0.8 × depth ({} m): a solitary wave breaks above H/d ≈ 0.78",
+                            0.8 * dd
+                        ),
+                    );
+                    None
+                }
+                (Some(height), Some(depth)) => Some(PistonMotionSpec::Goring { height, depth }),
+                _ => None,
+            }
+        }
+        RawWaveMaker::Sinusoidal {
+            amplitude,
+            period,
+            ramp,
+            ..
+        } => {
+            let a = c.real(&format!("{P}.amplitude"), *amplitude, POSITIVE);
+            let t = c.real(&format!("{P}.period"), *period, POSITIVE);
+            let r = c.real(
+                &format!("{P}.ramp"),
+                ramp.unwrap_or(0.0),
+                closed(0.0, f64::MAX),
+            );
+            match (a, t, r) {
+                (Some(amplitude), Some(period), Some(ramp)) => Some(PistonMotionSpec::Sinusoidal {
+                    amplitude,
+                    period,
+                    ramp,
+                }),
+                _ => None,
+            }
+        }
+        RawWaveMaker::TimeSeries { file, .. } => {
+            let path = base_dir.join(file);
+            if path.is_file() {
+                match crate::wavemaker::TimeSeries::from_csv_file(&path) {
+                    Ok(ts) => {
+                        let v = ts
+                            .has_given_velocities()
+                            .then(|| ts.knot_velocities().to_vec());
+                        let samples = (0..ts.times().len())
+                            .map(|k| (ts.times()[k], ts.positions()[k], v.as_ref().map(|v| v[k])))
+                            .collect();
+                        Some(PistonMotionSpec::TimeSeries {
+                            file: path,
+                            samples,
+                        })
+                    }
+                    Err(e) => {
+                        c.push(
+                            format!("{P}.file"),
+                            quoted(file),
+                            format!("a valid piston time series ({e})"),
+                        );
+                        None
+                    }
+                }
+            } else {
+                c.push(
+                    format!("{P}.file"),
+                    quoted(file),
+                    format!(
+                        "an existing CSV file (relative to the case file: {} not found)",
+                        path.display()
+                    ),
+                );
+                None
+            }
+        }
+    };
+    Some(Some(WaveMaker {
+        x: x?,
+        motion: motion?,
+    }))
+}
+
 /// Checks `raw` and builds the scene; relative reference paths are resolved against `base_dir`.
 pub(super) fn validate(raw: RawCase, base_dir: &Path) -> Result<Scene, CaseError> {
     let mut c = Checker::default();
@@ -311,6 +436,13 @@ pub(super) fn validate(raw: RawCase, base_dir: &Path) -> Result<Scene, CaseError
     let effects = effects(&mut c, raw.effects.as_ref());
     let sensors = sensors(&mut c, raw.sensor.as_deref(), tank.as_ref(), base_dir);
     let output = output(&mut c, raw.output.as_ref(), time.as_ref());
+    let wave_maker = wave_maker(
+        &mut c,
+        raw.wave_maker.as_ref(),
+        tank.as_ref(),
+        blocks.as_deref(),
+        base_dir,
+    );
     if let (Some(p), Some(t), Some(b)) = (particles.as_ref(), tank.as_ref(), blocks.as_ref()) {
         resolution(&mut c, p, t, b);
     }
@@ -329,6 +461,7 @@ pub(super) fn validate(raw: RawCase, base_dir: &Path) -> Result<Scene, CaseError
             effects: effects?,
             sensors: sensors?,
             output: output?,
+            wave_maker: wave_maker?,
             base_dir: base_dir.to_path_buf(),
         })
     })();
@@ -790,6 +923,12 @@ fn sensors(
                 every,
                 reference,
                 ..
+            }
+            | RawSensor::WaveGauge {
+                name,
+                every,
+                reference,
+                ..
             } => (name, every, reference),
         };
         let mut ok = true;
@@ -840,6 +979,7 @@ fn sensors(
                 along_x("wall_x", wall_x.unwrap_or(d::COLUMN_WALL_X))
                     .map(|wall_x| SensorKind::ColumnHeight { wall_x })
             }
+            RawSensor::WaveGauge { x, .. } => along_x("x", *x).map(|x| SensorKind::WaveGauge { x }),
             RawSensor::PressureProbe { position, .. } => {
                 let path = format!("{p}.position");
                 match (c.pair(&path, position, "[x, y] in m"), bounds) {
@@ -1078,6 +1218,12 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
                     position: position.to_vec(),
                     reference,
                 },
+                SensorKind::WaveGauge { x } => RawSensor::WaveGauge {
+                    name,
+                    every,
+                    x,
+                    reference,
+                },
             }
         })
         .collect();
@@ -1149,6 +1295,27 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
         sensor: (!s.sensors.is_empty()).then_some(sensors),
         output: Some(RawOutput {
             snapshots: Some(s.output.snapshots.clone()),
+        }),
+        wave_maker: s.wave_maker.as_ref().map(|w| match &w.motion {
+            PistonMotionSpec::Goring { height, depth } => RawWaveMaker::Goring {
+                x: w.x,
+                height: *height,
+                depth: *depth,
+            },
+            PistonMotionSpec::Sinusoidal {
+                amplitude,
+                period,
+                ramp,
+            } => RawWaveMaker::Sinusoidal {
+                x: w.x,
+                amplitude: *amplitude,
+                period: *period,
+                ramp: Some(*ramp),
+            },
+            PistonMotionSpec::TimeSeries { file, .. } => RawWaveMaker::TimeSeries {
+                x: w.x,
+                file: path_text(file),
+            },
         }),
     }
 }

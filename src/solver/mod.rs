@@ -130,6 +130,8 @@ pub struct Workspace {
     pub solve: SolveStats,
     /// Solves the iterative method failed and the direct fallback completed.
     pub fallback_solves: u64,
+    /// Position of the piston face after the step, m (with a wave maker).
+    pub piston_face: Option<f64>,
     /// Fluid particles on the free surface in this step.
     pub n_free_surface: usize,
     /// Fluid particles pushed back by the wall clamp in this step.

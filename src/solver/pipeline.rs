@@ -10,6 +10,7 @@ use super::linear::{LinearSolver, SolveError};
 use super::{Clock, Config, Workspace, corrector, free_surface, ppe};
 use crate::case::{FreeSurfaceMethod, Scene};
 use crate::particles::{Kind, Particles};
+use crate::wavemaker::PistonMotion;
 use std::time::{Duration, Instant};
 
 /// What went wrong inside a stage.
@@ -35,6 +36,15 @@ pub enum StageFailure {
         x0: f64,
         x1: f64,
         y0: f64,
+    },
+    #[error(
+        "fluid particle {particle} passed through the piston: at ({x:.4}, {y:.4}) m, piston face at x = {face:.4} m"
+    )]
+    ThroughPiston {
+        particle: usize,
+        x: f64,
+        y: f64,
+        face: f64,
     },
 }
 
@@ -95,8 +105,10 @@ pub struct Pipeline {
 
 impl Pipeline {
     /// Builds the stages the scene calls for.
-    pub fn build(scene: &Scene) -> Self {
+    /// Builds the stages the scene calls for; `ps` is the initial particle layout.
+    pub fn build(scene: &Scene, ps: &Particles) -> Self {
         let mut stages: Vec<Box<dyn Stage>> = Vec::new();
+        let mut piston_motion: Option<(std::sync::Arc<dyn PistonMotion>, Vec<f64>, f64)> = None;
         stages.push(stage("neighbour search (cell list)", |ps, ws, cfg, _| {
             ws.grid.build(&ps.pos, cfg.search_radius);
             ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
@@ -113,6 +125,35 @@ impl Pipeline {
                     effects::predict_viscosity(ps, ws, cfg, clock, v.nu);
                     Ok(())
                 },
+            ));
+        }
+        if let Some(wm) = &scene.wave_maker {
+            let motion: std::sync::Arc<dyn PistonMotion> =
+                std::sync::Arc::from(wm.motion.build(crate::solver::norm(scene.fluid.gravity)));
+            let name = match wm.motion {
+                crate::case::PistonMotionSpec::Goring { .. } => "Goring 1978 solitary wave",
+                crate::case::PistonMotionSpec::Sinusoidal { .. } => "sinusoidal stroke",
+                crate::case::PistonMotionSpec::TimeSeries { .. } => "time series",
+            };
+            let m = motion.clone();
+            stages.push(stage(
+                format!("wave maker: piston velocity at tⁿ⁺¹ ({name})"),
+                move |ps, ws, _, clock| {
+                    let u = m.state(clock.t + clock.dt).u;
+                    for &i in &ps.piston {
+                        ps.vel[i as usize] = [u, 0.0];
+                        ws.v_star[i as usize] = [u, 0.0];
+                    }
+                    Ok(())
+                },
+            ));
+            piston_motion = Some((
+                motion,
+                ps.piston
+                    .iter()
+                    .map(|&i| ps.pos[i as usize][0])
+                    .collect::<Vec<f64>>(),
+                wm.x,
             ));
         }
         let fs_name = match scene.pressure.free_surface {
@@ -187,6 +228,19 @@ impl Pipeline {
             corrector::correct(ps, ws, cfg, clock);
             Ok(())
         }));
+        if let Some((m, rest, face)) = piston_motion {
+            stages.push(stage(
+                "wave maker: piston position at tⁿ⁺¹",
+                move |ps, ws, _, clock| {
+                    let x = m.state(clock.t + clock.dt).x;
+                    for (&i, &x0) in ps.piston.iter().zip(&rest) {
+                        ps.pos[i as usize][0] = x0 + x;
+                    }
+                    ws.piston_face = Some(face + x);
+                    Ok(())
+                },
+            ));
+        }
         if let Some(s) = scene.effects.shifting {
             stages.push(stage(
                 "particle shifting (Lind et al. 2012)",
@@ -209,7 +263,22 @@ impl Pipeline {
             effects::wall_clamp(ps, ws, cfg);
             Ok(())
         }));
-        stages.push(stage("sanity checks", |ps, _, cfg, _| check(ps, cfg)));
+        stages.push(stage("sanity checks", |ps, ws, cfg, _| {
+            check(ps, cfg)?;
+            // no fluid particle may be behind the piston face (after the wall clamp)
+            if let Some(face) = ws.piston_face {
+                let tol = 1e-3 * ps.dx;
+                if let Some(i) = ps.fluid().find(|&i| ps.pos[i][0] < face - tol) {
+                    return Err(StageFailure::ThroughPiston {
+                        particle: i,
+                        x: ps.pos[i][0],
+                        y: ps.pos[i][1],
+                        face,
+                    });
+                }
+            }
+            Ok(())
+        }));
         let times = vec![Duration::ZERO; stages.len()];
         Self { stages, times }
     }

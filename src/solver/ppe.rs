@@ -32,7 +32,8 @@
 //! A = Σ_j ω_j x_jw x_jwᵀ. A wall particle with no fluid within the support is dry: p = 0.
 //!
 //! **Dummy particle d** behind wall particle w: p_d = p_w + ρ(g − a_w)·(x_d − x_w), the
-//! hydrostatic extrapolation of METHOD.md §3 (a); p_d = 0 behind a dry wall.
+//! extrapolation of METHOD.md §3 (a), with a_w = (Uⁿ⁺¹ − Uⁿ)/Δt for a moving wall (the piston);
+//! p_d = 0 behind a dry wall.
 //!
 //! All rows are scaled to units of Pa/m² so that one residual norm weighs them alike.
 
@@ -118,9 +119,13 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
                     row.push((i as u32, scale_dirichlet));
                     if ws_ref.wet[w] {
                         row.push((w as u32, -scale_dirichlet));
-                        *b = scale_dirichlet
-                            * cfg.rho0
-                            * dot(cfg.gravity, sub(ps.pos[i], ps.pos[w]));
+                        // p_d = p_w + ρ(g − a_w)·(x_d − x_w), a_w the wall's acceleration
+                        let (u1, u0) = (ps.vel[w], ws_ref.v_old[w]);
+                        let g = [
+                            cfg.gravity[0] - (u1[0] - u0[0]) / dt,
+                            cfg.gravity[1] - (u1[1] - u0[1]) / dt,
+                        ];
+                        *b = scale_dirichlet * cfg.rho0 * dot(g, sub(ps.pos[i], ps.pos[w]));
                     } else {
                         *b = 0.0;
                     }
