@@ -16,6 +16,19 @@ pub fn build(scene: &Scene) -> Particles {
         ..Default::default()
     };
     match scene.tank {
+        Tank::Slope {
+            length,
+            height,
+            angle,
+        } => sloped_walls(
+            &mut ps,
+            scene,
+            length,
+            height,
+            angle,
+            dx,
+            scene.particles.boundary_layers,
+        ),
         Tank::Box { length, height } => {
             box_walls(&mut ps, length, height, dx, scene.particles.boundary_layers)
         }
@@ -29,6 +42,7 @@ pub fn build(scene: &Scene) -> Particles {
             scene.particles.boundary_layers,
         );
     }
+    let planes = scene.tank.half_planes();
     for b in &scene.fluid_blocks {
         let (w, h) = (b.x[1] - b.x[0], b.y[1] - b.y[0]);
         let nx = (w / dx).round().max(1.0) as usize;
@@ -40,6 +54,13 @@ pub fn build(scene: &Scene) -> Particles {
                     b.x[0] + (i as f64 + 0.5) * sx,
                     b.y[0] + (j as f64 + 0.5) * sy,
                 ];
+                // keep the water half a spacing inside every wall surface (a sloping wall
+                // cuts the block)
+                let depth =
+                    |(q, n): &([f64; 2], [f64; 2])| (p[0] - q[0]) * n[0] + (p[1] - q[1]) * n[1];
+                if planes.iter().any(|hp| depth(hp) > -0.5 * dx * (1.0 - 1e-9)) {
+                    continue;
+                }
                 let id = ps.len() as u32;
                 ps.push(Kind::Fluid, p, sx * sy, [0.0; 2], id);
             }
@@ -127,6 +148,105 @@ fn piston(ps: &mut Particles, x_face: f64, height: f64, dx: f64, layers: usize) 
             let d = ps.len() as u32;
             ps.push(Kind::Dummy, [x - l as f64 * dx, y], dx * sv, [-1.0, 0.0], w);
             ps.piston.push(d);
+        }
+    }
+}
+
+/// A flat bed and a straight sloping wall rising from the toe at x = `length` at `angle`
+/// degrees (with the left wall at x = 0). Wall particles lie along each wall half a spacing
+/// behind its surface, at a spacing that divides the wall evenly; the dummy particles fill the
+/// band of `layers` spacings behind the walls on the square lattice of the water (so a
+/// straight wall's dummies continue the water's lattice), each tied to its nearest wall
+/// particle.
+fn sloped_walls(
+    ps: &mut Particles,
+    scene: &Scene,
+    length: f64,
+    height: f64,
+    angle: f64,
+    dx: f64,
+    layers: usize,
+) {
+    let a = angle.to_radians();
+    let dir = [a.cos(), a.sin()];
+    let top = [length + height / a.tan(), height];
+    let slope_len = height / a.sin();
+    let _ = slope_len;
+    // (start, end, outward normal)
+    let segments = [
+        ([0.0, height], [0.0, 0.0], [-1.0, 0.0]),
+        ([0.0, 0.0], [length, 0.0], [0.0, -1.0]),
+        ([length, 0.0], top, [dir[1], -dir[0]]),
+    ];
+    let first_wall = ps.len();
+    for &(s, e, n) in &segments {
+        let len = ((e[0] - s[0]) as f64).hypot(e[1] - s[1]);
+        let m = (len / dx).round().max(1.0) as usize;
+        let ds = len / m as f64;
+        let t = [(e[0] - s[0]) / len, (e[1] - s[1]) / len];
+        for k in 0..m {
+            let u = (k as f64 + 0.5) * ds;
+            let p = [
+                s[0] + u * t[0] + 0.5 * dx * n[0],
+                s[1] + u * t[1] + 0.5 * dx * n[1],
+            ];
+            let w = ps.len() as u32;
+            ps.push(Kind::Wall, p, ds * dx, n, w);
+            ps.surface_offset[w as usize] = 0.5 * dx;
+        }
+    }
+    let walls: Vec<usize> = (first_wall..ps.len()).collect();
+    // Dummies: lattice points outside the water, within the band behind a wall segment, and
+    // not on top of a wall particle.
+    let planes = scene.tank.half_planes();
+    let band = (layers as f64 + 0.5) * dx;
+    let seg_dist = |p: [f64; 2], s: [f64; 2], e: [f64; 2]| {
+        let (vx, vy) = (e[0] - s[0], e[1] - s[1]);
+        let l2 = vx * vx + vy * vy;
+        let u = (((p[0] - s[0]) * vx + (p[1] - s[1]) * vy) / l2).clamp(0.0, 1.0);
+        (p[0] - s[0] - u * vx).hypot(p[1] - s[1] - u * vy)
+    };
+    let b = scene.tank.bounds();
+    let (i0, i1) = (
+        ((b.x[0] - band) / dx).floor() as i64 - 1,
+        ((b.x[1] + band) / dx).ceil() as i64 + 1,
+    );
+    let (j0, j1) = (
+        ((b.y[0] - band) / dx).floor() as i64 - 1,
+        ((b.y[1] + band) / dx).ceil() as i64 + 1,
+    );
+    for j in j0..=j1 {
+        for i in i0..=i1 {
+            let p = [(i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx];
+            if p[1] > height + 0.5 * dx {
+                continue;
+            }
+            let outside = planes
+                .iter()
+                .any(|(q, n)| (p[0] - q[0]) * n[0] + (p[1] - q[1]) * n[1] > 0.0);
+            if !outside {
+                continue;
+            }
+            let d = segments
+                .iter()
+                .map(|&(s, e, _)| seg_dist(p, s, e))
+                .fold(f64::INFINITY, f64::min);
+            if d > band {
+                continue;
+            }
+            let (mut near, mut nd) = (walls[0], f64::INFINITY);
+            for &w in &walls {
+                let r = (ps.pos[w][0] - p[0]).hypot(ps.pos[w][1] - p[1]);
+                if r < nd {
+                    nd = r;
+                    near = w;
+                }
+            }
+            if nd < 0.6 * dx {
+                continue;
+            }
+            let n = ps.normal[near];
+            ps.push(Kind::Dummy, p, dx * dx, n, near as u32);
         }
     }
 }

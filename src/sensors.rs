@@ -10,6 +10,10 @@
 //! * **wave gauge** — free-surface elevation above the still-water level at `x`: the largest y
 //!   of a connected fluid particle within Δx of the gauge line, plus Δx/2, minus the still-water
 //!   level there (the top of the fluid block under the gauge at t = 0);
+//! * **slope pressure** — the pressure probe below, at the point of the slope's surface whose
+//!   still-water depth is `depth`;
+//! * **run-up** — the highest connected fluid particle within 1.5Δx of the slope's surface,
+//!   plus Δx/2, above the still-water level;
 //! * **pressure probe** — pressure at a point, Pa: the linear-basis MLS interpolant over the
 //!   fluid, wall and dummy particles within the kernel support of the point, 0 when no fluid
 //!   particle is within the support (a dry probe).
@@ -25,19 +29,37 @@ pub struct Sensor {
     pub name: String,
     pub kind: SensorKind,
     pub every: usize,
-    /// Still-water level under a wave gauge, m (0 for other sensors).
+    /// Still-water level under a wave gauge or at the slope, m (0 for other sensors).
     still_level: f64,
+    /// The slope's toe, direction up the slope and outward normal (slope sensors).
+    slope: Option<([f64; 2], [f64; 2], [f64; 2])>,
 }
 
 impl Sensor {
     pub fn from_spec(s: &SensorSpec, scene: &Scene) -> Self {
-        let still_level = match s.kind {
-            SensorKind::WaveGauge { x } => scene
+        let level_at = |x: f64| {
+            scene
                 .fluid_blocks
                 .iter()
                 .filter(|b| b.x[0] <= x && x <= b.x[1])
                 .map(|b| b.y[1])
-                .fold(scene.tank.bounds().y[0], f64::max),
+                .fold(scene.tank.bounds().y[0], f64::max)
+        };
+        let slope = match scene.tank {
+            crate::case::Tank::Slope { length, angle, .. } => {
+                let a = angle.to_radians();
+                Some(([length, 0.0], [a.cos(), a.sin()], [a.sin(), -a.cos()]))
+            }
+            _ => None,
+        };
+        let still_level = match s.kind {
+            SensorKind::WaveGauge { x } => level_at(x),
+            // the water level at the slope: the highest fluid block
+            SensorKind::WallPressure { .. } | SensorKind::RunUp => scene
+                .fluid_blocks
+                .iter()
+                .map(|b| b.y[1])
+                .fold(0.0, f64::max),
             _ => 0.0,
         };
         Self {
@@ -45,13 +67,14 @@ impl Sensor {
             kind: s.kind,
             every: s.every,
             still_level,
+            slope,
         }
     }
 
     /// SI unit of the reading.
     pub fn unit(&self) -> &'static str {
         match self.kind {
-            SensorKind::PressureProbe { .. } => "Pa",
+            SensorKind::PressureProbe { .. } | SensorKind::WallPressure { .. } => "Pa",
             _ => "m",
         }
     }
@@ -62,6 +85,8 @@ impl Sensor {
             SensorKind::ColumnHeight { .. } => "column height",
             SensorKind::PressureProbe { .. } => "pressure probe",
             SensorKind::WaveGauge { .. } => "wave gauge",
+            SensorKind::WallPressure { .. } => "slope pressure",
+            SensorKind::RunUp => "run-up",
         }
     }
 
@@ -102,6 +127,25 @@ impl Sensor {
                     - cfg.bounds[2]
             }
             SensorKind::PressureProbe { position } => probe_pressure(ps, ws, cfg, position),
+            SensorKind::WallPressure { depth } => {
+                let (toe, dir, _) = self.slope.expect("validated: a slope tank");
+                let y = self.still_level - depth;
+                let s = y / dir[1];
+                probe_pressure(ps, ws, cfg, [toe[0] + s * dir[0], toe[1] + s * dir[1]])
+            }
+            SensorKind::RunUp => {
+                let (toe, _, n) = self.slope.expect("validated: a slope tank");
+                ps.fluid()
+                    .filter(|&i| {
+                        let p = ps.pos[i];
+                        -((p[0] - toe[0]) * n[0] + (p[1] - toe[1]) * n[1]) < 1.5 * dx
+                            && connected(i)
+                    })
+                    .map(|i| ps.pos[i][1])
+                    .fold(f64::NAN, f64::max)
+                    + 0.5 * dx
+                    - self.still_level
+            }
             SensorKind::WaveGauge { x } => {
                 ps.fluid()
                     .filter(|&i| (ps.pos[i][0] - x).abs() < dx && connected(i))

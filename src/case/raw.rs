@@ -160,7 +160,18 @@ pub struct RawParticles {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum RawTank {
-    Box { length: f64, height: f64 },
+    Box {
+        length: f64,
+        height: f64,
+    },
+    /// A flat bed from x = 0 to the toe at x = `length`, then a straight wall rising from the
+    /// toe at `angle` degrees from the bed ahead of it (30 = a beach, 90 = a vertical wall,
+    /// 150 = a wall leaning over the water), up to `height`.
+    Slope {
+        length: f64,
+        height: f64,
+        angle: f64,
+    },
 }
 
 /// One `[[fluid_block]]`.
@@ -320,6 +331,19 @@ pub enum RawSensor {
         name: String,
         every: Option<i64>,
         x: f64,
+        reference: Option<RawReference>,
+    },
+    /// Pressure on the slope at a still-water depth (m) below the still level.
+    WallPressure {
+        name: String,
+        every: Option<i64>,
+        depth: f64,
+        reference: Option<RawReference>,
+    },
+    /// Run-up: highest wetted elevation on the slope above the still level.
+    RunUp {
+        name: String,
+        every: Option<i64>,
         reference: Option<RawReference>,
     },
 }

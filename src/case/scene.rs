@@ -84,16 +84,54 @@ pub struct Rect {
 pub enum Tank {
     /// An open-topped rectangular tank with its bottom-left inner corner at the origin.
     Box { length: f64, height: f64 },
+    /// A flat bed from x = 0 to the toe at x = `length`, then a straight wall rising from the
+    /// toe at `angle` degrees (in (0, 180)) from the bed ahead of it, up to `height`.
+    Slope {
+        length: f64,
+        height: f64,
+        angle: f64,
+    },
 }
 
 impl Tank {
-    /// The inner extent of the tank: [0, length] × [0, height].
+    /// The rectangle that holds the tank's water domain.
     pub fn bounds(&self) -> Rect {
         match *self {
             Tank::Box { length, height } => Rect {
                 x: [0.0, length],
                 y: [0.0, height],
             },
+            Tank::Slope {
+                length,
+                height,
+                angle,
+            } => {
+                let run = height / angle.to_radians().tan();
+                Rect {
+                    x: [0.0, length + run.max(0.0)],
+                    y: [0.0, height],
+                }
+            }
+        }
+    }
+
+    /// The water domain as half-planes (a point on the wall surface, the outward normal):
+    /// a point p is inside when (p − q)·n ≤ 0 for all of them.
+    pub fn half_planes(&self) -> Vec<([f64; 2], [f64; 2])> {
+        match *self {
+            Tank::Box { length, .. } => vec![
+                ([0.0, 0.0], [-1.0, 0.0]),
+                ([0.0, 0.0], [0.0, -1.0]),
+                ([length, 0.0], [1.0, 0.0]),
+            ],
+            Tank::Slope { length, angle, .. } => {
+                let a = angle.to_radians();
+                vec![
+                    ([0.0, 0.0], [-1.0, 0.0]),
+                    ([0.0, 0.0], [0.0, -1.0]),
+                    ([length, 0.0], [a.sin(), -a.cos()]),
+                ]
+            }
         }
     }
 }
@@ -252,6 +290,10 @@ pub enum SensorKind {
     PressureProbe { position: [f64; 2] },
     /// Free-surface elevation above the still-water level at `x`, m.
     WaveGauge { x: f64 },
+    /// Pressure on the slope's surface at still-water depth `depth`, Pa.
+    WallPressure { depth: f64 },
+    /// Highest wetted elevation on the slope above the still-water level, m.
+    RunUp,
 }
 
 #[derive(Debug, Clone, Serialize, Default)]

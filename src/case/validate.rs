@@ -563,6 +563,27 @@ fn tank(c: &mut Checker, t: &RawTank) -> Option<Tank> {
                 height: height?,
             })
         }
+        RawTank::Slope {
+            length,
+            height,
+            angle,
+        } => {
+            let length = c.real("tank.length", length, POSITIVE);
+            let height = c.real("tank.height", height, POSITIVE);
+            let angle = c.real("tank.angle", angle, open(0.0, 180.0));
+            let (length, height, angle) = (length?, height?, angle?);
+            // an overhang must not reach back over the left wall
+            let reach = height / angle.to_radians().tan();
+            if length + reach <= 0.0 {
+                c.push("tank.angle", num(angle), format!("an overhang that stays right of the left wall (at {angle}° it reaches back {:.3} m over a {length} m bed)", -reach));
+                return None;
+            }
+            Some(Tank::Slope {
+                length,
+                height,
+                angle,
+            })
+        }
     }
 }
 
@@ -929,6 +950,17 @@ fn sensors(
                 every,
                 reference,
                 ..
+            }
+            | RawSensor::WallPressure {
+                name,
+                every,
+                reference,
+                ..
+            }
+            | RawSensor::RunUp {
+                name,
+                every,
+                reference,
             } => (name, every, reference),
         };
         let mut ok = true;
@@ -980,6 +1012,31 @@ fn sensors(
                     .map(|wall_x| SensorKind::ColumnHeight { wall_x })
             }
             RawSensor::WaveGauge { x, .. } => along_x("x", *x).map(|x| SensorKind::WaveGauge { x }),
+            RawSensor::WallPressure { depth, .. } => {
+                if !matches!(tank, Some(Tank::Slope { .. })) {
+                    c.push(
+                        format!("{p}.kind"),
+                        quoted("wall_pressure"),
+                        "a sensor of a tank with a slope (tank.kind = \"slope\")",
+                    );
+                    None
+                } else {
+                    c.real(&format!("{p}.depth"), *depth, POSITIVE)
+                        .map(|depth| SensorKind::WallPressure { depth })
+                }
+            }
+            RawSensor::RunUp { .. } => {
+                if !matches!(tank, Some(Tank::Slope { .. })) {
+                    c.push(
+                        format!("{p}.kind"),
+                        quoted("run_up"),
+                        "a sensor of a tank with a slope (tank.kind = \"slope\")",
+                    );
+                    None
+                } else {
+                    Some(SensorKind::RunUp)
+                }
+            }
             RawSensor::PressureProbe { position, .. } => {
                 let path = format!("{p}.position");
                 match (c.pair(&path, position, "[x, y] in m"), bounds) {
@@ -1224,6 +1281,17 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
                     x,
                     reference,
                 },
+                SensorKind::WallPressure { depth } => RawSensor::WallPressure {
+                    name,
+                    every,
+                    depth,
+                    reference,
+                },
+                SensorKind::RunUp => RawSensor::RunUp {
+                    name,
+                    every,
+                    reference,
+                },
             }
         })
         .collect();
@@ -1251,6 +1319,15 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
         },
         tank: match s.tank {
             Tank::Box { length, height } => RawTank::Box { length, height },
+            Tank::Slope {
+                length,
+                height,
+                angle,
+            } => RawTank::Slope {
+                length,
+                height,
+                angle,
+            },
         },
         fluid_block: Some(
             s.fluid_blocks

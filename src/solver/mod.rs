@@ -53,8 +53,11 @@ pub struct Config {
     pub nu: Option<f64>,
     /// Wall rows in the extrapolated (Adami 2012) form rather than the WLS normal derivative.
     pub wall_extrapolated: bool,
-    /// Tank bounds [x0, x1, y0, y1], m: a fluid particle outside has escaped.
+    /// Tank bounds [x0, x1, y0, y1], m.
     pub bounds: [f64; 4],
+    /// The water domain as half-planes (point on the wall surface, outward normal): a fluid
+    /// particle outside any of them has crossed a wall.
+    pub half_planes: Vec<([f64; 2], [f64; 2])>,
 }
 
 impl Config {
@@ -81,6 +84,7 @@ impl Config {
             dt_min: scene.time.dt_min,
             nu: scene.effects.viscosity.map(|v| v.nu),
             bounds: [b.x[0], b.x[1], b.y[0], b.y[1]],
+            half_planes: scene.tank.half_planes(),
             wall_extrapolated: scene.pressure.wall_condition
                 == crate::case::WallCondition::Extrapolated,
         }

@@ -318,6 +318,7 @@ impl Pipeline {
 /// NaN guards and the escape check.
 fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
     let [x0, x1, y0, _] = cfg.bounds;
+    let tol = 1e-3 * ps.dx;
     for i in 0..ps.len() {
         let (x, v, p) = (ps.pos[i], ps.vel[i], ps.p[i]);
         let bad = |what| StageFailure::NonFinite {
@@ -336,8 +337,12 @@ fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
         if !p.is_finite() {
             return Err(bad("pressure"));
         }
-        let tol = 1e-3 * ps.dx;
-        if ps.kind[i] == Kind::Fluid && (x[0] < x0 - tol || x[0] > x1 + tol || x[1] < y0 - tol) {
+        if ps.kind[i] == Kind::Fluid
+            && cfg
+                .half_planes
+                .iter()
+                .any(|(q, n)| (x[0] - q[0]) * n[0] + (x[1] - q[1]) * n[1] > tol)
+        {
             return Err(StageFailure::Escaped {
                 particle: i,
                 x: x[0],

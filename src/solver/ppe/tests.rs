@@ -24,6 +24,7 @@ pub(crate) fn test_config(dx: f64, interp: Interpolation, centre: CentreTerm) ->
         dt_min: 1e-9,
         nu: None,
         bounds: [-1.0, 2.0, -1.0, 2.0],
+        half_planes: Vec::new(),
         wall_extrapolated: false,
     }
 }
