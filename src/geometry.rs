@@ -170,8 +170,6 @@ fn sloped_walls(
     let a = angle.to_radians();
     let dir = [a.cos(), a.sin()];
     let top = [length + height / a.tan(), height];
-    let slope_len = height / a.sin();
-    let _ = slope_len;
     // (start, end, outward normal)
     let segments = [
         ([0.0, height], [0.0, 0.0], [-1.0, 0.0]),
@@ -180,7 +178,7 @@ fn sloped_walls(
     ];
     let first_wall = ps.len();
     for &(s, e, n) in &segments {
-        let len = ((e[0] - s[0]) as f64).hypot(e[1] - s[1]);
+        let len = (e[0] - s[0]).hypot(e[1] - s[1]);
         let m = (len / dx).round().max(1.0) as usize;
         let ds = len / m as f64;
         let t = [(e[0] - s[0]) / len, (e[1] - s[1]) / len];
