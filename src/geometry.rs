@@ -58,7 +58,9 @@ pub fn build(scene: &Scene) -> Particles {
                 // cuts the block)
                 let depth =
                     |(q, n): &([f64; 2], [f64; 2])| (p[0] - q[0]) * n[0] + (p[1] - q[1]) * n[1];
-                if planes.iter().any(|hp| depth(hp) > -0.5 * dx * (1.0 - 1e-9)) {
+                // (with slack: a block whose width is not a whole number of spacings is filled at
+                // a slightly smaller spacing, so its first column sits a little closer)
+                if planes.iter().any(|hp| depth(hp) > -0.4 * dx) {
                     continue;
                 }
                 let id = ps.len() as u32;

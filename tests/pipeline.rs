@@ -153,3 +153,19 @@ fn run_command_writes_csv_summary_and_plots() {
     assert!(!out.join("bad").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_block_that_is_not_a_whole_number_of_spacings_is_filled_completely() {
+    // 0.6 m / 0.011 m = 54.5 → 55 columns at 10.9 mm, 0.3 m / 0.011 m → 27 rows: every lattice
+    // point of the block is water, none is dropped as "too close" to a wall.
+    let scene = case::load(
+        Path::new("cases/hydrostatic.toml"),
+        &["particles.spacing=0.011".into()],
+    )
+    .unwrap();
+    let sim = Simulation::new(scene);
+    assert_eq!(
+        sim.particles().count(isph_r::particles::Kind::Fluid),
+        55 * 27
+    );
+}
