@@ -193,7 +193,7 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
                 s.solver.max_iterations
             );
             for ss in &s.sensors {
-                if let Some(c) = ss.reference {
+                if let Some(c) = ss.reference.filter(|c| c.points > 0) {
                     eprintln!(
                         "  {}: max |error| against reference {:.4} {} over {} points",
                         ss.name, c.max_abs_error, ss.unit, c.points

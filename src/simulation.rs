@@ -153,14 +153,13 @@ impl Simulation {
             failure: Box::new(failure),
         };
         if dt < self.cfg.dt_min && dt_limit != DtLimit::Target {
+            let limit = format!("{dt_limit:?}");
             return Err(fail(
                 "time step".into(),
-                StageFailure::NonFinite {
-                    what: "time step (below dt_min)",
-                    particle: 0,
-                    kind: crate::particles::Kind::Fluid,
-                    x: dt,
-                    y: self.cfg.dt_min,
+                StageFailure::TimeStepTooSmall {
+                    dt,
+                    dt_min: self.cfg.dt_min,
+                    limit,
                 },
             ));
         }

@@ -169,3 +169,46 @@ fn a_block_that_is_not_a_whole_number_of_spacings_is_filled_completely() {
         55 * 27
     );
 }
+
+#[test]
+fn a_failed_run_says_where_and_when_and_keeps_the_last_good_state() {
+    // The dam break accelerates until the CFL step falls below dt_min = 1.5 ms: the run must
+    // stop with an error naming the step, the time and the stage, exit 1, and leave the last
+    // good state and the sensor history on disk.
+    let out = std::env::temp_dir().join(format!("isph_r_fail_test_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_isph-r"))
+        .args([
+            "run",
+            "cases/dam_break_square.toml",
+            "--quiet",
+            "--set",
+            "time.dt_max=0.003",
+            "--set",
+            "time.dt_min=0.0015",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("step ")
+            && err.contains("failed in stage 'time step'")
+            && err.contains("is below dt_min"),
+        "{err}"
+    );
+    let state = std::fs::read_to_string(out.join("last_good_state.csv")).unwrap();
+    assert!(state.starts_with("kind,x,y,vx,vy,p,free_surface"));
+    assert_eq!(
+        state.lines().filter(|l| l.starts_with("fluid,")).count(),
+        1600
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["error"].as_str().unwrap().contains("below dt_min"));
+    let csv = std::fs::read_to_string(out.join("sensors.csv")).unwrap();
+    assert!(csv.lines().count() > 1, "{csv}\n{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -16,6 +16,10 @@ use std::time::{Duration, Instant};
 /// What went wrong inside a stage.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum StageFailure {
+    #[error(
+        "time step {dt:.3e} s (limited by {limit}) is below dt_min = {dt_min:.3e} s: the flow is faster than dt_min allows, or the run is blowing up"
+    )]
+    TimeStepTooSmall { dt: f64, dt_min: f64, limit: String },
     #[error("pressure solve failed ({0}); the direct fallback failed too ({1})")]
     Solve(SolveError, SolveError),
     #[error("non-finite {what} at particle {particle} ({kind:?}) at ({x:.4}, {y:.4}) m")]
