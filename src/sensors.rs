@@ -108,51 +108,32 @@ impl Sensor {
                 .count()
                 >= 2
         };
+        // The top (or front) of the water in a region: the largest coordinate of a connected
+        // fluid particle there, plus Δx/2 for the cell the particle stands for.
+        let edge = |axis: usize, region: &dyn Fn([f64; 2]) -> bool| {
+            ps.fluid()
+                .filter(|&i| region(ps.pos[i]) && connected(i))
+                .map(|i| ps.pos[i][axis])
+                .fold(f64::NAN, f64::max)
+                + 0.5 * dx
+        };
+        let bed = cfg.bounds[2];
         match self.kind {
-            SensorKind::SurgeFront { origin_x } => {
-                let bed = cfg.bounds[2];
-                ps.fluid()
-                    .filter(|&i| ps.pos[i][1] < bed + 2.5 * dx && connected(i))
-                    .map(|i| ps.pos[i][0])
-                    .fold(f64::NAN, f64::max)
-                    + 0.5 * dx
-                    - origin_x
-            }
-            SensorKind::ColumnHeight { wall_x } => {
-                ps.fluid()
-                    .filter(|&i| (ps.pos[i][0] - wall_x).abs() < dx && connected(i))
-                    .map(|i| ps.pos[i][1])
-                    .fold(f64::NAN, f64::max)
-                    + 0.5 * dx
-                    - cfg.bounds[2]
-            }
+            SensorKind::SurgeFront { origin_x } => edge(0, &|p| p[1] < bed + 2.5 * dx) - origin_x,
+            SensorKind::ColumnHeight { wall_x } => edge(1, &|p| (p[0] - wall_x).abs() < dx) - bed,
+            SensorKind::WaveGauge { x } => edge(1, &|p| (p[0] - x).abs() < dx) - self.still_level,
             SensorKind::PressureProbe { position } => probe_pressure(ps, ws, cfg, position),
             SensorKind::WallPressure { depth } => {
                 let (toe, dir, _) = self.slope.expect("validated: a slope tank");
-                let y = self.still_level - depth;
-                let s = y / dir[1];
+                let s = (self.still_level - depth) / dir[1];
                 probe_pressure(ps, ws, cfg, [toe[0] + s * dir[0], toe[1] + s * dir[1]])
             }
             SensorKind::RunUp => {
                 let (toe, _, n) = self.slope.expect("validated: a slope tank");
-                ps.fluid()
-                    .filter(|&i| {
-                        let p = ps.pos[i];
-                        -((p[0] - toe[0]) * n[0] + (p[1] - toe[1]) * n[1]) < 1.5 * dx
-                            && connected(i)
-                    })
-                    .map(|i| ps.pos[i][1])
-                    .fold(f64::NAN, f64::max)
-                    + 0.5 * dx
-                    - self.still_level
-            }
-            SensorKind::WaveGauge { x } => {
-                ps.fluid()
-                    .filter(|&i| (ps.pos[i][0] - x).abs() < dx && connected(i))
-                    .map(|i| ps.pos[i][1])
-                    .fold(f64::NAN, f64::max)
-                    + 0.5 * dx
-                    - self.still_level
+                // within 1.5Δx of the slope's surface
+                edge(1, &|p| {
+                    -((p[0] - toe[0]) * n[0] + (p[1] - toe[1]) * n[1]) < 1.5 * dx
+                }) - self.still_level
             }
         }
     }

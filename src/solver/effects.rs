@@ -138,7 +138,11 @@ pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
         ..
     } = ps;
     let (kind, normal, offset) = (&*kind, &*normal, &*surface_offset);
-    let walls: Vec<([f64; 2], [f64; 2])> = (0..pos.len()).map(|j| (pos[j], vel[j])).collect();
+    // The clamp moves fluid particles only, so the walls' state is read from a copy kept in
+    // the workspace (reused from step to step, no allocation once it has grown).
+    let mut walls = std::mem::take(&mut ws.wall_state);
+    walls.clear();
+    walls.extend(pos.iter().copied().zip(vel.iter().copied()));
     let clamped: usize = pos
         .par_iter_mut()
         .zip(vel.par_iter_mut())
@@ -178,6 +182,7 @@ pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
             hit
         })
         .sum();
+    ws.wall_state = walls;
     ws.n_clamped = clamped;
 }
 

@@ -134,6 +134,8 @@ pub struct Workspace {
     pub solve: SolveStats,
     /// Solves the iterative method failed and the direct fallback completed.
     pub fallback_solves: u64,
+    /// Positions and velocities copied for the wall clamp (scratch).
+    pub wall_state: Vec<([f64; 2], [f64; 2])>,
     /// Position of the piston face after the step, m (with a wave maker).
     pub piston_face: Option<f64>,
     /// Fluid particles on the free surface in this step.

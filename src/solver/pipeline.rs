@@ -5,7 +5,7 @@
 //! no code on the hot path. The pipeline lists its stages and accumulates the wall time spent
 //! in each.
 
-use super::effects::{self, DtLimit};
+use super::effects;
 use super::linear::{LinearSolver, SolveError};
 use super::{Clock, Config, Workspace, corrector, free_surface, ppe};
 use crate::case::{FreeSurfaceMethod, Scene};
@@ -359,7 +359,3 @@ fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
     }
     Ok(())
 }
-
-pub use effects::time_step;
-/// Re-exported for reports.
-pub type Limit = DtLimit;
