@@ -17,4 +17,4 @@ pub mod simulation;
 pub mod solver;
 pub mod wavemaker;
 
-pub use simulation::{Simulation, StepError, StepReport};
+pub use simulation::{NoWaveMaker, Simulation, StepError, StepReport};

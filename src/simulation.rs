@@ -8,7 +8,9 @@ use crate::sensors::Sensor;
 use crate::solver::effects::{DtLimit, time_step};
 use crate::solver::pipeline::{Pipeline, StageFailure};
 use crate::solver::{Clock, Config, Workspace};
+use crate::wavemaker::{PistonMotion, PistonState};
 use serde::Serialize;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// What one step did.
@@ -43,6 +45,11 @@ pub struct StepError {
     pub stage: String,
     pub failure: Box<StageFailure>,
 }
+
+/// The case has no wave maker, so there is no piston to drive.
+#[derive(Debug, Clone, Copy, thiserror::Error)]
+#[error("the case has no wave maker: add a [wave_maker] table to drive a piston")]
+pub struct NoWaveMaker;
 
 pub struct Simulation {
     scene: Scene,
@@ -111,6 +118,21 @@ impl Simulation {
     /// Solves where the iterative method failed and the direct LU took over.
     pub fn fallback_solves(&self) -> u64 {
         self.ws.fallback_solves
+    }
+
+    /// Replaces the piston's motion source from now on (an external command stream: a ROS 2
+    /// topic, an FMU input). The piston is where the new source puts it at the next step.
+    pub fn set_piston_motion(&mut self, motion: Arc<dyn PistonMotion>) -> Result<(), NoWaveMaker> {
+        let slot = self.pipeline.piston().ok_or(NoWaveMaker)?;
+        *slot.write().unwrap_or_else(|e| e.into_inner()) = motion;
+        Ok(())
+    }
+
+    /// The piston's motion at the current time (None without a wave maker).
+    pub fn piston_state(&self) -> Option<PistonState> {
+        self.pipeline
+            .piston()
+            .map(|m| m.read().unwrap_or_else(|e| e.into_inner()).state(self.t))
     }
 
     /// Names of the stages of a step, physics then sensors.

@@ -6,12 +6,17 @@
 //! * [`Goring1978`] — the first-order solitary-wave paddle law of Goring (1978);
 //! * [`Sinusoidal`] — a regular (monochromatic) piston stroke with a smooth start-up ramp;
 //! * [`TimeSeries`] — a recorded or prescribed trajectory, interpolated by a cubic spline
-//!   (Hermite with given velocities, natural C² spline without), loadable from CSV.
+//!   (Hermite with given velocities, natural C² spline without), loadable from CSV;
+//! * [`Commanded`] — commands fed while the run goes (ROS 2 topic, FMU input), with the
+//!   refusal of commands the paddle cannot follow.
 //!
 //! Conventions: SI units (m, m/s, m/s²); `x` is the displacement from the rest position,
 //! positive into the tank. Every source is at rest at `x = 0` before t = 0 (the time series:
 //! at its first sample's position before its first time). Nothing here does I/O except
 //! [`TimeSeries::from_csv_file`].
+
+mod commanded;
+pub use commanded::{Command, CommandError, Commanded, Hold};
 
 use std::f64::consts::PI;
 use std::path::Path;

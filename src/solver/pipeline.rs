@@ -11,6 +11,7 @@ use super::{Clock, Config, Workspace, corrector, free_surface, ppe};
 use crate::case::{FreeSurfaceMethod, Scene};
 use crate::particles::{Kind, Particles};
 use crate::wavemaker::PistonMotion;
+use std::sync::{Arc, RwLock};
 use std::time::{Duration, Instant};
 
 /// What went wrong inside a stage.
@@ -105,14 +106,21 @@ where
 pub struct Pipeline {
     stages: Vec<Box<dyn Stage>>,
     times: Vec<Duration>,
+    piston: Option<PistonSlot>,
+}
+
+/// The piston's motion source, replaceable while the run goes (a ROS 2 topic, an FMU input).
+pub type PistonSlot = Arc<RwLock<Arc<dyn PistonMotion>>>;
+
+fn piston_state(slot: &PistonSlot, t: f64) -> crate::wavemaker::PistonState {
+    slot.read().unwrap_or_else(|e| e.into_inner()).state(t)
 }
 
 impl Pipeline {
-    /// Builds the stages the scene calls for.
     /// Builds the stages the scene calls for; `ps` is the initial particle layout.
     pub fn build(scene: &Scene, ps: &Particles) -> Self {
         let mut stages: Vec<Box<dyn Stage>> = Vec::new();
-        let mut piston_motion: Option<(std::sync::Arc<dyn PistonMotion>, Vec<f64>, f64)> = None;
+        let mut piston_motion: Option<(PistonSlot, Vec<f64>, f64)> = None;
         stages.push(stage("neighbour search (cell list)", |ps, ws, cfg, _| {
             ws.grid.build(&ps.pos, cfg.search_radius);
             ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
@@ -132,8 +140,9 @@ impl Pipeline {
             ));
         }
         if let Some(wm) = &scene.wave_maker {
-            let motion: std::sync::Arc<dyn PistonMotion> =
-                std::sync::Arc::from(wm.motion.build(crate::solver::norm(scene.fluid.gravity)));
+            let motion: PistonSlot = Arc::new(RwLock::new(Arc::from(
+                wm.motion.build(crate::solver::norm(scene.fluid.gravity)),
+            )));
             let name = match wm.motion {
                 crate::case::PistonMotionSpec::Goring { .. } => "Goring 1978 solitary wave",
                 crate::case::PistonMotionSpec::Sinusoidal { .. } => "sinusoidal stroke",
@@ -143,7 +152,7 @@ impl Pipeline {
             stages.push(stage(
                 format!("wave maker: piston velocity at tⁿ⁺¹ ({name})"),
                 move |ps, ws, _, clock| {
-                    let u = m.state(clock.t + clock.dt).u;
+                    let u = piston_state(&m, clock.t + clock.dt).u;
                     for &i in &ps.piston {
                         ps.vel[i as usize] = [u, 0.0];
                         ws.v_star[i as usize] = [u, 0.0];
@@ -232,11 +241,12 @@ impl Pipeline {
             corrector::correct(ps, ws, cfg, clock);
             Ok(())
         }));
+        let piston = piston_motion.as_ref().map(|(m, _, _)| m.clone());
         if let Some((m, rest, face)) = piston_motion {
             stages.push(stage(
                 "wave maker: piston position at tⁿ⁺¹",
                 move |ps, ws, _, clock| {
-                    let x = m.state(clock.t + clock.dt).x;
+                    let x = piston_state(&m, clock.t + clock.dt).x;
                     for (&i, &x0) in ps.piston.iter().zip(&rest) {
                         ps.pos[i as usize][0] = x0 + x;
                     }
@@ -284,7 +294,16 @@ impl Pipeline {
             Ok(())
         }));
         let times = vec![Duration::ZERO; stages.len()];
-        Self { stages, times }
+        Self {
+            stages,
+            times,
+            piston,
+        }
+    }
+
+    /// The piston's motion source, when the scene has a wave maker.
+    pub fn piston(&self) -> Option<&PistonSlot> {
+        self.piston.as_ref()
     }
 
     /// Names of the stages, in order.
