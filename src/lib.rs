@@ -17,4 +17,4 @@ pub mod simulation;
 pub mod solver;
 pub mod wavemaker;
 
-pub use simulation::{NoWaveMaker, Simulation, StepError, StepReport};
+pub use simulation::{NoWaveMaker, SimState, Simulation, StateMismatch, StepError, StepReport};

@@ -46,6 +46,27 @@ pub struct StepError {
     pub failure: Box<StageFailure>,
 }
 
+/// Everything a step depends on, so that a run restored from it continues bit for bit as the
+/// original would have (the piston's motion source included). Taken by
+/// [`Simulation::save_state`], given back by [`Simulation::restore_state`].
+#[derive(Debug, Clone)]
+pub struct SimState {
+    pub particles: Particles,
+    /// Simulated time, s.
+    pub time: f64,
+    pub step: u64,
+    /// The last full (not target-clipped) step, s.
+    pub dt_prev: Option<f64>,
+    pub fallback_solves: u64,
+    /// The piston's motion source at the time of saving (None without a wave maker).
+    pub piston: Option<Arc<dyn PistonMotion>>,
+}
+
+/// A state that does not belong to this simulation's scene.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("the saved state does not fit this case: {0}")]
+pub struct StateMismatch(pub String);
+
 /// The case has no wave maker, so there is no piston to drive.
 #[derive(Debug, Clone, Copy, thiserror::Error)]
 #[error("the case has no wave maker: add a [wave_maker] table to drive a piston")]
@@ -125,6 +146,51 @@ impl Simulation {
     pub fn set_piston_motion(&mut self, motion: Arc<dyn PistonMotion>) -> Result<(), NoWaveMaker> {
         let slot = self.pipeline.piston().ok_or(NoWaveMaker)?;
         *slot.write().unwrap_or_else(|e| e.into_inner()) = motion;
+        Ok(())
+    }
+
+    /// A copy of the state a step depends on (cheap enough to take every communication step
+    /// of a co-simulation: one copy of the particle columns).
+    pub fn save_state(&self) -> SimState {
+        SimState {
+            particles: self.ps.clone(),
+            time: self.t,
+            step: self.step,
+            dt_prev: self.dt_prev,
+            fallback_solves: self.ws.fallback_solves,
+            piston: self
+                .pipeline
+                .piston()
+                .map(|m| m.read().unwrap_or_else(|e| e.into_inner()).clone()),
+        }
+    }
+
+    /// Puts the simulation back into a saved state; the next steps repeat bit for bit what
+    /// followed the save. Refuses a state of another scene (different particle layout).
+    pub fn restore_state(&mut self, s: &SimState) -> Result<(), StateMismatch> {
+        let (a, b) = (&self.ps, &s.particles);
+        if a.len() != b.len() || a.kind != b.kind || a.dx != b.dx || a.piston != b.piston {
+            return Err(StateMismatch(format!(
+                "it has {} particles (spacing {} m), this case {} (spacing {} m)",
+                b.len(),
+                b.dx,
+                a.len(),
+                a.dx
+            )));
+        }
+        if s.piston.is_some() != self.pipeline.piston().is_some() {
+            return Err(StateMismatch(
+                "one has a wave maker and the other has not".into(),
+            ));
+        }
+        self.ps.clone_from(&s.particles);
+        self.t = s.time;
+        self.step = s.step;
+        self.dt_prev = s.dt_prev;
+        self.ws.fallback_solves = s.fallback_solves;
+        if let (Some(slot), Some(m)) = (self.pipeline.piston(), &s.piston) {
+            *slot.write().unwrap_or_else(|e| e.into_inner()) = m.clone();
+        }
         Ok(())
     }
 

@@ -346,21 +346,37 @@ impl LinearSolver {
 
 fn true_residual(a: &Csr, b: &[f64], x: &[f64], tmp: &mut [f64]) -> f64 {
     a.mul(x, tmp);
-    let num: f64 = tmp
-        .par_iter()
-        .zip(b.par_iter())
-        .map(|(ax, b)| (b - ax) * (b - ax))
-        .sum::<f64>()
-        .sqrt();
+    let num = deterministic_sum(b.len(), |lo, hi| {
+        tmp[lo..hi]
+            .iter()
+            .zip(&b[lo..hi])
+            .map(|(ax, b)| (b - ax) * (b - ax))
+            .sum()
+    })
+    .sqrt();
     num / norm(b)
 }
 
+/// A parallel sum whose result does not depend on the thread count or the scheduling: the
+/// range is cut into at most `PARTS` fixed blocks, each summed serially, and the partial
+/// sums are added in order. Runs are reproducible bit for bit (checkpoint/resume relies on it).
+fn deterministic_sum(n: usize, block: impl Fn(usize, usize) -> f64 + Sync) -> f64 {
+    const PARTS: usize = 64;
+    let chunk = n.div_ceil(PARTS).max(4096);
+    let mut partial = [0.0f64; PARTS];
+    partial.par_iter_mut().enumerate().for_each(|(k, p)| {
+        let lo = k * chunk;
+        if lo < n {
+            *p = block(lo, (lo + chunk).min(n));
+        }
+    });
+    partial.iter().sum()
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.par_iter()
-        .zip(b.par_iter())
-        .with_min_len(4096)
-        .map(|(x, y)| x * y)
-        .sum()
+    deterministic_sum(a.len(), |lo, hi| {
+        a[lo..hi].iter().zip(&b[lo..hi]).map(|(x, y)| x * y).sum()
+    })
 }
 
 fn norm(a: &[f64]) -> f64 {
