@@ -60,7 +60,7 @@ pub fn build(scene: &Scene) -> Particles {
                     |(q, n): &([f64; 2], [f64; 2])| (p[0] - q[0]) * n[0] + (p[1] - q[1]) * n[1];
                 // (with slack: a block whose width is not a whole number of spacings is filled at
                 // a slightly smaller spacing, so its first column sits a little closer)
-                if planes.iter().any(|hp| depth(hp) > -0.4 * dx) {
+                if planes.iter().any(|hp| depth(hp) > 0.0) {
                     continue;
                 }
                 let id = ps.len() as u32;
@@ -196,8 +196,30 @@ fn sloped_walls(
         }
     }
     let walls: Vec<usize> = (first_wall..ps.len()).collect();
-    // Dummies: lattice points outside the water, within the band behind a wall segment, and
-    // not on top of a wall particle.
+    // The slope's dummies: layers parallel to it, (k + ½)Δx behind its surface, each behind
+    // its wall particle (a lattice cut by a slanted line leaves gaps and pairs along it).
+    let slope_walls: Vec<usize> = walls
+        .iter()
+        .copied()
+        .filter(|&w| ps.normal[w] == segments[2].2)
+        .collect();
+    let n_slope = segments[2].2;
+    for &w in &slope_walls {
+        for k in 1..=layers {
+            let p = [
+                ps.pos[w][0] + k as f64 * dx * n_slope[0],
+                ps.pos[w][1] + k as f64 * dx * n_slope[1],
+            ];
+            if p[1] > height + 0.5 * dx || p[1] < -(layers as f64 + 0.5) * dx {
+                continue;
+            }
+            let vol = ps.vol[w];
+            ps.push(Kind::Dummy, p, vol, n_slope, w as u32);
+        }
+    }
+    let placed: Vec<[f64; 2]> = ps.pos[first_wall..].to_vec();
+    // The other dummies: lattice points outside the water, within the band behind the bed or
+    // the left wall (not nearer the slope), and not on top of a particle already placed.
     let planes = scene.tank.half_planes();
     let band = (layers as f64 + 0.5) * dx;
     let seg_dist = |p: [f64; 2], s: [f64; 2], e: [f64; 2]| {
@@ -227,11 +249,18 @@ fn sloped_walls(
             if !outside {
                 continue;
             }
-            let d = segments
+            let d: Vec<f64> = segments
                 .iter()
                 .map(|&(s, e, _)| seg_dist(p, s, e))
-                .fold(f64::INFINITY, f64::min);
-            if d > band {
+                .collect();
+            let d_flat = d[0].min(d[1]);
+            if d_flat > band || d[2] < d_flat {
+                continue;
+            }
+            if placed
+                .iter()
+                .any(|q| (q[0] - p[0]).hypot(q[1] - p[1]) < 0.6 * dx)
+            {
                 continue;
             }
             let (mut near, mut nd) = (walls[0], f64::INFINITY);
@@ -241,9 +270,6 @@ fn sloped_walls(
                     nd = r;
                     near = w;
                 }
-            }
-            if nd < 0.6 * dx {
-                continue;
             }
             let n = ps.normal[near];
             ps.push(Kind::Dummy, p, dx * dx, n, near as u32);

@@ -485,6 +485,35 @@ impl PistonMotion for Sinusoidal {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Linear wave-maker theory
+// ---------------------------------------------------------------------------------------------
+
+/// Wavenumber k (1/m) of a linear wave of angular frequency ω (rad/s) in depth d (m): the root
+/// of the dispersion relation ω² = g k tanh(kd), by Newton's method from the deep-water guess
+/// (converges monotonically; 1e-14 relative).
+pub fn linear_wavenumber(omega: f64, depth: f64, gravity: f64) -> f64 {
+    let mut k = (omega * omega / gravity).max(omega / (gravity * depth).sqrt());
+    for _ in 0..100 {
+        let th = (k * depth).tanh();
+        let f = gravity * k * th - omega * omega;
+        let df = gravity * th + gravity * k * depth * (1.0 - th * th);
+        let step = f / df;
+        k -= step;
+        if step.abs() < 1e-14 * k {
+            break;
+        }
+    }
+    k
+}
+
+/// Wave height over piston stroke, H/S = 2(cosh 2kd − 1)/(sinh 2kd + 2kd), of a piston wave
+/// maker in linear theory (Biesel & Suquet 1951; Dean & Dalrymple 1991, §6.2), far enough
+/// from the paddle for the evanescent modes to have died out.
+pub fn piston_height_over_stroke(kd: f64) -> f64 {
+    2.0 * ((2.0 * kd).cosh() - 1.0) / ((2.0 * kd).sinh() + 2.0 * kd)
+}
+
+// ---------------------------------------------------------------------------------------------
 // Time series
 // ---------------------------------------------------------------------------------------------
 

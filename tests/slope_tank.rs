@@ -1,8 +1,11 @@
 //! The sloping-wall tank (`tank.kind = "slope"`): its walls, dummies and sensors.
 //!
-//! Still water against a vertical (90°) slope wall must be an equilibrium, as in the box, for
-//! the generic wall generator. The 30° and 150° walls do not hold still water yet (they blow
-//! up within 1 s and 0.1 s; see README, *Status*), so they have no test here.
+//! Still water against a slope wall must stay at rest: exactly (to round-off) against a
+//! vertical wall, whose particles continue the water's lattice, and to a few 1e-5 m/s against
+//! the 30° and 150° walls, whose wall layers run along the slope and meet the water's lattice
+//! at a seam (the density term then takes each particle's resting kernel sum as its target;
+//! see `ppe::reference_density`). No fluid particle crosses a wall (the sanity checks stop
+//! the run if one does).
 
 use isph_r::Simulation;
 use isph_r::case;
@@ -32,27 +35,47 @@ name = "runup"
 kind = "run_up"
 "#;
 
-#[test]
-fn still_water_against_a_vertical_slope_wall_stays_at_rest() {
-    let scene = case::from_str(STILL, Path::new("."), &[]).unwrap();
+/// Runs still water against a slope of `angle` degrees for 1 s: the worst kinetic energy over
+/// ρgd³, the largest particle speed, and the last readings (slope pressure, run-up).
+fn still_water(angle: f64) -> (f64, f64, f64, f64) {
+    // under a 30° slope the block reaches past the toe so that the water fills the wedge
+    let end = if angle < 90.0 { 1.45 } else { 1.0 };
+    let scene = case::from_str(
+        STILL,
+        Path::new("."),
+        &[
+            format!("tank.angle={angle}"),
+            format!("fluid_block.0.x=[0.0, {end}]"),
+        ],
+    )
+    .unwrap();
     let mut sim = Simulation::new(scene);
-    let mut worst_ke: f64 = 0.0;
+    let (mut worst_ke, mut worst_u): (f64, f64) = (0.0, 0.0);
     let mut last = Vec::new();
     sim.run_until(1.0, |sim, r| {
         let ps = sim.particles();
-        let ke: f64 = ps
-            .fluid()
-            .map(|i| 0.5 * 1000.0 * ps.vol[i] * (ps.vel[i][0].powi(2) + ps.vel[i][1].powi(2)))
-            .sum();
+        let mut ke = 0.0;
+        for i in ps.fluid() {
+            let u2 = ps.vel[i][0].powi(2) + ps.vel[i][1].powi(2);
+            ke += 0.5 * 1000.0 * ps.vol[i] * u2;
+            worst_u = worst_u.max(u2.sqrt());
+        }
         worst_ke = worst_ke.max(ke / (1000.0 * 9.81 * 0.25_f64.powi(3)));
         last = r.readings.clone();
     })
-    .unwrap();
-    let (p, runup) = (last[0].unwrap(), last[1].unwrap());
+    .unwrap_or_else(|e| panic!("still water at {angle}°: {e}"));
     eprintln!(
-        "still water at a 90° slope: worst KE/(ρgd³) {worst_ke:.2e}; p at 0.2 m depth {p:.1} Pa; run-up {runup:.5} m"
+        "still water at a {angle}° slope: worst KE/(ρgd³) {worst_ke:.2e}, |u| max {worst_u:.2e} m/s; p at 0.2 m depth {:.1} Pa; run-up {:.5} m",
+        last[0].unwrap(),
+        last[1].unwrap()
     );
-    assert!(worst_ke < 1e-10, "kinetic energy {worst_ke}");
+    (worst_ke, worst_u, last[0].unwrap(), last[1].unwrap())
+}
+
+#[test]
+fn still_water_against_a_vertical_slope_wall_stays_at_rest() {
+    let (ke, _, p, runup) = still_water(90.0);
+    assert!(ke < 1e-10, "kinetic energy {ke}");
     // 0.2 m below the still level: ρ g 0.2 = 1962 Pa, less the Δx/2 offset of the p = 0 surface
     let expect = 1000.0 * 9.81 * (0.2 - 0.5 * 0.0125);
     assert!(
@@ -60,6 +83,25 @@ fn still_water_against_a_vertical_slope_wall_stays_at_rest() {
         "slope pressure {p} Pa, expected {expect}"
     );
     assert!(runup.abs() < 1e-9, "run-up of still water {runup}");
+}
+
+#[test]
+fn still_water_against_30_and_150_degree_slopes_stays_at_rest() {
+    for angle in [30.0, 150.0] {
+        let (ke, u, p, runup) = still_water(angle);
+        // 1 mm/s would be a visible drift over a run; the seam leaves about 1e-5 m/s
+        assert!(u < 1e-3, "{angle}°: a particle reached {u} m/s");
+        assert!(ke < 1e-8, "{angle}°: kinetic energy {ke}");
+        let expect = 1000.0 * 9.81 * (0.2 - 0.5 * 0.0125);
+        assert!(
+            (p - expect).abs() < 0.03 * expect,
+            "{angle}°: slope pressure {p} Pa, expected {expect}"
+        );
+        assert!(
+            runup.abs() < 0.5 * 0.0125,
+            "{angle}°: run-up of still water {runup}"
+        );
+    }
 }
 
 #[test]

@@ -626,3 +626,25 @@ fn sources_work_behind_the_trait_object() {
     .unwrap();
     assert_eq!(json, r#"{"x":1.0,"u":2.0,"a":3.0}"#);
 }
+
+#[test]
+fn linear_dispersion_and_the_piston_transfer_function() {
+    use isph_r::wavemaker::{linear_wavenumber, piston_height_over_stroke};
+    let g = 9.81;
+    for (t, d) in [(1.0, 0.25), (1.5, 0.25), (0.5, 2.0), (10.0, 0.5)] {
+        let w = 2.0 * std::f64::consts::PI / t;
+        let k = linear_wavenumber(w, d, g);
+        let residual = g * k * (k * d).tanh() - w * w;
+        assert!(
+            residual.abs() < 1e-10 * w * w,
+            "T = {t}, d = {d}: residual {residual}"
+        );
+    }
+    // T = 1 s in 0.25 m: L = 1.304 m (solved independently)
+    let k = linear_wavenumber(2.0 * std::f64::consts::PI, 0.25, g);
+    assert!((2.0 * std::f64::consts::PI / k - 1.304).abs() < 5e-4);
+    // limits: shallow water H/S → kd, deep water H/S → 2
+    assert!((piston_height_over_stroke(1e-3) / 1e-3 - 1.0).abs() < 1e-5);
+    assert!((piston_height_over_stroke(20.0) - 2.0).abs() < 1e-12);
+    assert!((piston_height_over_stroke(1.205) - 1.163).abs() < 1e-3);
+}

@@ -68,6 +68,10 @@
 //! shifting = { kind = "lind2012", coefficient = 2.0 } # coefficient: required, in (0, 20]
 //! collision = { kind = "ma_zhou_2009", distance = 0.5, restitution = 1.0 }
 //!                                # distance: of spacing, default 0.5, in (0, 1]; restitution: default 1, in [0, 1]
+//! damping = { kind = "sponge", x_start = 3.0, x_end = 4.6, strength = 10.0 }
+//!                                # an absorbing beach: velocities relax at rate strength·s² (1/s),
+//!                                # s = (x − x_start)/(x_end − x_start); x_start < x_end, both within
+//!                                # the tank (m); strength: default 10, > 0
 //!
 //! [[sensor]]                     # zero or more
 //! name = "front"                 # required, unique, [A-Za-z0-9_]+
@@ -276,6 +280,18 @@ pub struct RawEffects {
     pub viscosity: Option<RawViscosity>,
     pub shifting: Option<RawShifting>,
     pub collision: Option<RawCollision>,
+    pub damping: Option<RawDamping>,
+}
+
+/// `damping = { kind = "sponge", x_start = .., x_end = .., strength = .. }`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RawDamping {
+    Sponge {
+        x_start: f64,
+        x_end: f64,
+        strength: Option<f64>,
+    },
 }
 
 /// `collision = { kind = "ma_zhou_2009", distance = 0.5, restitution = 1.0 }`

@@ -227,6 +227,19 @@ pub struct Effects {
     pub viscosity: Option<Viscosity>,
     pub shifting: Option<Shifting>,
     pub collision: Option<Collision>,
+    pub damping: Option<Damping>,
+}
+
+/// A damping zone (absorbing beach): a sponge layer in which the velocity relaxes to rest,
+/// du/dt = −σ(x) u with σ = strength·s², s = (x − x_start)/(x_end − x_start) ∈ [0, 1]
+/// (Israeli & Orszag 1981; the quadratic ramp keeps the zone's entrance from reflecting).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Damping {
+    /// Where the zone begins and ends along the tank, m (x_start < x_end).
+    pub x_start: f64,
+    pub x_end: f64,
+    /// Relaxation rate at x_end, 1/s (> 0).
+    pub strength: f64,
 }
 
 /// The collision model of the MLPG_R code (Ma & Zhou 2009, `collision_v1.f95`): two fluid

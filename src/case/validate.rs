@@ -29,6 +29,11 @@ pub mod defaults {
     /// `time.dt_min`, s: a step below this means the run has blown up.
     pub const DT_MIN: f64 = 1e-8;
 
+    /// `effects.damping.strength`, 1/s: the sponge's relaxation rate at its far end. About
+    /// twice the angular frequency of the waves it is meant for (T ≈ 1–1.5 s), so that a wave
+    /// loses most of its energy crossing a zone of about one wavelength.
+    pub const DAMPING_STRENGTH: f64 = 10.0;
+
     /// `fluid.density`, kg/m³: fresh water.
     pub const DENSITY: f64 = 1000.0;
     /// `fluid.gravity`, m/s²: standard gravity, pointing down (−y).
@@ -433,7 +438,7 @@ pub(super) fn validate(raw: RawCase, base_dir: &Path) -> Result<Scene, CaseError
     let tank = tank(&mut c, &raw.tank);
     let blocks = fluid_blocks(&mut c, raw.fluid_block.as_deref(), tank.as_ref());
     let solver = solver(&mut c, raw.solver.as_ref());
-    let effects = effects(&mut c, raw.effects.as_ref());
+    let effects = effects(&mut c, raw.effects.as_ref(), tank.as_ref());
     let sensors = sensors(&mut c, raw.sensor.as_deref(), tank.as_ref(), base_dir);
     let output = output(&mut c, raw.output.as_ref(), time.as_ref());
     let wave_maker = wave_maker(
@@ -864,7 +869,7 @@ fn solver(c: &mut Checker, s: Option<&RawSolver>) -> Option<LinearSolverChoice> 
     }
 }
 
-fn effects(c: &mut Checker, e: Option<&RawEffects>) -> Option<Effects> {
+fn effects(c: &mut Checker, e: Option<&RawEffects>, tank: Option<&Tank>) -> Option<Effects> {
     let Some(e) = e else {
         return Some(Effects::default());
     };
@@ -909,10 +914,46 @@ fn effects(c: &mut Checker, e: Option<&RawEffects>) -> Option<Effects> {
             }
         }
     };
+    let damping = match e.damping {
+        None => Some(None),
+        Some(RawDamping::Sponge {
+            x_start,
+            x_end,
+            strength,
+        }) => {
+            let within = tank.map_or(ANY, |t| closed(t.bounds().x[0], t.bounds().x[1]));
+            let a = c.real("effects.damping.x_start", x_start, within);
+            let b = c.real("effects.damping.x_end", x_end, within);
+            let s = c.real(
+                "effects.damping.strength",
+                strength.unwrap_or(d::DAMPING_STRENGTH),
+                POSITIVE,
+            );
+            match (a, b, s) {
+                (Some(x_start), Some(x_end), Some(strength)) if x_start < x_end => {
+                    Some(Some(Damping {
+                        x_start,
+                        x_end,
+                        strength,
+                    }))
+                }
+                (Some(a), Some(_), Some(_)) => {
+                    c.push(
+                        "effects.damping.x_end",
+                        num(x_end),
+                        format!("a position beyond x_start = {} m", num(a)),
+                    );
+                    None
+                }
+                _ => None,
+            }
+        }
+    };
     Some(Effects {
         viscosity: viscosity?,
         shifting: shifting?,
         collision: collision?,
+        damping: damping?,
     })
 }
 
@@ -1367,6 +1408,11 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
             collision: s.effects.collision.map(|c| RawCollision::MaZhou2009 {
                 distance: Some(c.distance),
                 restitution: Some(c.restitution),
+            }),
+            damping: s.effects.damping.map(|d| RawDamping::Sponge {
+                x_start: d.x_start,
+                x_end: d.x_end,
+                strength: Some(d.strength),
             }),
         }),
         sensor: (!s.sensors.is_empty()).then_some(sensors),

@@ -186,6 +186,25 @@ pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
     ws.n_clamped = clamped;
 }
 
+/// The damping zone: in the sponge layer the fluid velocity relaxes as du/dt = −σ(x) u,
+/// σ = strength·s², s = (x − x_start)/(x_end − x_start), integrated exactly over the step
+/// (u ← u e^(−σΔt)) so that no strength makes it unstable (Israeli & Orszag 1981).
+pub fn damp(ps: &mut Particles, clock: &Clock, d: &crate::case::Damping) {
+    let len = d.x_end - d.x_start;
+    let Particles { pos, vel, kind, .. } = ps;
+    vel.par_iter_mut()
+        .zip(pos.par_iter())
+        .zip(kind.par_iter())
+        .for_each(|((v, x), k)| {
+            if *k == Kind::Fluid && x[0] > d.x_start {
+                let s = ((x[0] - d.x_start) / len).min(1.0);
+                let f = (-d.strength * s * s * clock.dt).exp();
+                v[0] *= f;
+                v[1] *= f;
+            }
+        });
+}
+
 /// Which limit set the time step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]

@@ -164,6 +164,7 @@ fn five_condition(
     let hm = cfg.dx;
     let t = [xi[0] + hm * nrm[0], xi[1] + hm * nrm[1]];
     let (mut num_b, mut num_c) = (0usize, 0usize);
+    let mut wall_in_b = false;
     let slab_half = 0.4 * support;
     for &j in ws.nbr.of(i) {
         let j = j as usize;
@@ -182,12 +183,19 @@ fn five_condition(
         };
         if in_b {
             num_b += 1;
+            wall_in_b |= ps.kind[j] != Kind::Fluid;
         }
         // slab (MLPG_R)
         let along = dot(nrm, d);
         if along > 0.0 && along < support && dot(tau, d).abs() < slab_half {
             num_c += 1;
         }
+    }
+    // A particle that faces a wall is against the wall, not on the surface: a wall that is not
+    // a straight lattice line (a slope) leaves its neighbours sparse and off-centre, which
+    // (b) and (e) alone would take for a surface.
+    if wall_in_b {
+        return false;
     }
     let (f_b, f_c) = (num_b > 0, num_c > 0);
     (a <= alpha0 && f_a)                    // (b)

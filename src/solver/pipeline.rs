@@ -255,6 +255,15 @@ impl Pipeline {
                 },
             ));
         }
+        if let Some(d) = scene.effects.damping {
+            stages.push(stage(
+                "damping zone (sponge layer, Israeli & Orszag 1981)",
+                move |ps, _, _, clock| {
+                    effects::damp(ps, clock, &d);
+                    Ok(())
+                },
+            ));
+        }
         if let Some(s) = scene.effects.shifting {
             stages.push(stage(
                 "particle shifting (Lind et al. 2012)",

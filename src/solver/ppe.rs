@@ -85,6 +85,46 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
     ws.alpha_star = out;
 }
 
+/// Fills `ws.density_ref`, each fluid particle's target density ratio in the density term:
+/// 1, except next to a wall whose particles do not continue the water's lattice (a slope
+/// other than 90°),
+/// where the kernel sum of the resting layout is itself a little above or below 1 (by up to
+/// a few per cent). There the particle keeps its initial kernel sum as its target, so that a
+/// resting tank is not read as compressed or expanded; without this the density term drives
+/// a flow along a 30° slope from the first step (|u| ≈ 0.25 m/s after 1 s).
+pub fn reference_density(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
+    let k = &cfg.kernel;
+    let w0 = k.w(0.0);
+    let support = k.support();
+    let mut out = std::mem::take(&mut ws.density_ref);
+    out.resize(ps.len(), 1.0);
+    out.par_iter_mut().enumerate().for_each(|(i, a)| {
+        *a = 1.0;
+        if ps.kind[i] != Kind::Fluid {
+            return;
+        }
+        let xi = ps.pos[i];
+        // a wall off the lattice: neither horizontal nor vertical
+        let mut slanted = false;
+        let mut s = w0 * ps.vol[i];
+        for &j in ws.nbr.of(i) {
+            let j = j as usize;
+            let r = norm(sub(ps.pos[j], xi));
+            if r < support {
+                let n = ps.normal[j];
+                slanted |= ps.kind[j] != Kind::Fluid && (n[0] * n[1]).abs() > 1e-9;
+                s += k.w(r) * ps.vol[j];
+            }
+        }
+        let alpha = s / cfg.lattice_sum;
+        // (a surface particle's truncated sum is not a target)
+        if slanted && (0.75..1.5).contains(&alpha) {
+            *a = alpha;
+        }
+    });
+    ws.density_ref = out;
+}
+
 /// Assembles the pressure system into `ws.matrix` and `ws.rhs`.
 pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
     let n = ps.len();
@@ -216,10 +256,11 @@ fn rankine_row(
     if cfg.gamma > 0.0 {
         // Near the surface the kernel sum is truncated, so a density ratio below 1 there is
         // not an expansion; a ratio above 1 is compression wherever it is.
+        let target = ws.density_ref.get(i).copied().unwrap_or(1.0);
         let err = if ws.interior[i] {
-            1.0 - ws.alpha_star[i]
+            target - ws.alpha_star[i]
         } else {
-            (1.0 - ws.alpha_star[i]).min(0.0)
+            (target - ws.alpha_star[i]).min(0.0)
         };
         b += cfg.gamma * cfg.rho0 * err / (dt * dt);
     }
