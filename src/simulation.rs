@@ -99,7 +99,6 @@ impl Simulation {
         let mut ws = Workspace::default();
         ws.grid.build(&ps.pos, cfg.search_radius);
         ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
-        crate::solver::ppe::reference_density(&ps, &mut ws, &cfg);
         Self {
             scene,
             cfg,

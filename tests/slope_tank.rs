@@ -3,8 +3,7 @@
 //! Still water against a slope wall must stay at rest: exactly (to round-off) against a
 //! vertical wall, whose particles continue the water's lattice, and to a few 1e-5 m/s against
 //! the 30° and 150° walls, whose wall layers run along the slope and meet the water's lattice
-//! at a seam (the density term then takes each particle's resting kernel sum as its target;
-//! see `ppe::reference_density`). No fluid particle crosses a wall (the sanity checks stop
+//! at a seam (the density term is off next to a slanted wall; see `ppe::predicted_density`). No fluid particle crosses a wall (the sanity checks stop
 //! the run if one does).
 
 use isph_r::Simulation;

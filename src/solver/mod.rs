@@ -117,9 +117,6 @@ pub struct Workspace {
     pub alpha: Vec<f64>,
     /// Kernel-sum density ratio at r* (only filled when γ > 0).
     pub alpha_star: Vec<f64>,
-    /// Target density ratio of each fluid particle in the density term (set once, from the
-    /// initial layout; see [`ppe::reference_density`]).
-    pub density_ref: Vec<f64>,
     /// Whether a fluid particle is clearly interior: not free surface and no free-surface
     /// neighbour within the kernel support (its kernel sum is not truncated).
     pub interior: Vec<bool>,

@@ -53,6 +53,13 @@ struct Scratch {
 
 /// Fills `ws.alpha_star`: the kernel-sum density ratio at the predicted positions
 /// r* = rⁿ + Δt u*. Needs [`wall_values`] first.
+///
+/// A particle with a slanted wall (a slope other than 90°) in its support gets 1, i.e. no
+/// density term: the slope's wall layers run along it and meet the water's square lattice at
+/// a seam, where the kernel sum of water at rest is a few per cent off 1 and varies along the
+/// slope. Read as compression or expansion it drove a flow along a 30° slope from the first
+/// step (|u| ≈ 0.25 m/s after 1 s of still water); without it the water there is held
+/// divergence-free by the Rankine rows alone and still water stays at rest.
 pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
     let k = &cfg.kernel;
     let dt = clock.dt;
@@ -66,6 +73,7 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
         ]
     };
     let w0 = k.w(0.0);
+    let support = k.support();
     let mut out = std::mem::take(&mut ws.alpha_star);
     out.resize(ps.len(), 0.0);
     out.par_iter_mut().enumerate().for_each(|(i, a)| {
@@ -74,55 +82,22 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
             return;
         }
         let xi = star(i);
-        let s: f64 = ws
-            .nbr
-            .of(i)
-            .iter()
-            .map(|&j| k.w(norm(sub(star(j as usize), xi))) * ps.vol[j as usize])
-            .sum();
-        *a = (s + w0 * ps.vol[i]) / cfg.lattice_sum;
-    });
-    ws.alpha_star = out;
-}
-
-/// Fills `ws.density_ref`, each fluid particle's target density ratio in the density term:
-/// 1, except next to a wall whose particles do not continue the water's lattice (a slope
-/// other than 90°),
-/// where the kernel sum of the resting layout is itself a little above or below 1 (by up to
-/// a few per cent). There the particle keeps its initial kernel sum as its target, so that a
-/// resting tank is not read as compressed or expanded; without this the density term drives
-/// a flow along a 30° slope from the first step (|u| ≈ 0.25 m/s after 1 s).
-pub fn reference_density(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
-    let k = &cfg.kernel;
-    let w0 = k.w(0.0);
-    let support = k.support();
-    let mut out = std::mem::take(&mut ws.density_ref);
-    out.resize(ps.len(), 1.0);
-    out.par_iter_mut().enumerate().for_each(|(i, a)| {
-        *a = 1.0;
-        if ps.kind[i] != Kind::Fluid {
-            return;
-        }
-        let xi = ps.pos[i];
-        // a wall off the lattice: neither horizontal nor vertical
-        let mut slanted = false;
         let mut s = w0 * ps.vol[i];
         for &j in ws.nbr.of(i) {
             let j = j as usize;
-            let r = norm(sub(ps.pos[j], xi));
-            if r < support {
+            let r = norm(sub(star(j), xi));
+            if r < support && ps.kind[j] != Kind::Fluid {
                 let n = ps.normal[j];
-                slanted |= ps.kind[j] != Kind::Fluid && (n[0] * n[1]).abs() > 1e-9;
-                s += k.w(r) * ps.vol[j];
+                if (n[0] * n[1]).abs() > 1e-9 {
+                    *a = 1.0;
+                    return;
+                }
             }
+            s += k.w(r) * ps.vol[j];
         }
-        let alpha = s / cfg.lattice_sum;
-        // (a surface particle's truncated sum is not a target)
-        if slanted && (0.75..1.5).contains(&alpha) {
-            *a = alpha;
-        }
+        *a = s / cfg.lattice_sum;
     });
-    ws.density_ref = out;
+    ws.alpha_star = out;
 }
 
 /// Assembles the pressure system into `ws.matrix` and `ws.rhs`.
@@ -256,11 +231,10 @@ fn rankine_row(
     if cfg.gamma > 0.0 {
         // Near the surface the kernel sum is truncated, so a density ratio below 1 there is
         // not an expansion; a ratio above 1 is compression wherever it is.
-        let target = ws.density_ref.get(i).copied().unwrap_or(1.0);
         let err = if ws.interior[i] {
-            target - ws.alpha_star[i]
+            1.0 - ws.alpha_star[i]
         } else {
-            (target - ws.alpha_star[i]).min(0.0)
+            (1.0 - ws.alpha_star[i]).min(0.0)
         };
         b += cfg.gamma * cfg.rho0 * err / (dt * dt);
     }
