@@ -188,6 +188,11 @@ impl Simulation {
         self.step = s.step;
         self.dt_prev = s.dt_prev;
         self.ws.fallback_solves = s.fallback_solves;
+        // the neighbour lists of the restored positions, for anything read before the next step
+        self.ws.grid.build(&self.ps.pos, self.cfg.search_radius);
+        self.ws
+            .nbr
+            .rebuild(&self.ws.grid, &self.ps.pos, self.cfg.search_radius);
         if let (Some(slot), Some(m)) = (self.pipeline.piston(), &s.piston) {
             *slot.write().unwrap_or_else(|e| e.into_inner()) = m.clone();
         }

@@ -172,9 +172,14 @@ impl PistonMotion for Commanded {
         match self.hold {
             Hold::Position => PistonState::rest(last.x),
             Hold::Extrapolate => {
-                let u = last
-                    .u
-                    .unwrap_or((last.x - prev.x) / (last.t - prev.t).max(1e-300));
+                // the chord of the last segment (none when both commands share a stamp)
+                let span = last.t - prev.t;
+                let chord = if span > 0.0 {
+                    (last.x - prev.x) / span
+                } else {
+                    0.0
+                };
+                let u = last.u.unwrap_or(chord);
                 PistonState {
                     x: last.x + u * (t - last.t),
                     u,
@@ -247,5 +252,14 @@ mod tests {
         ));
         assert_eq!(m.state(0.05), before);
         assert_eq!(m.last(), Some(cmd(0.1, 0.01, None)));
+    }
+
+    #[test]
+    fn a_first_command_at_time_zero_without_velocity_extrapolates_at_rest() {
+        let mut m = Commanded::new(Hold::Extrapolate);
+        m.push(cmd(0.0, 0.01, None)).unwrap();
+        let s = m.state(0.5);
+        assert!(s.x.is_finite() && s.u.is_finite(), "{s:?}");
+        assert_eq!(s, PistonState::rest(0.01));
     }
 }

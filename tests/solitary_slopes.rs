@@ -1,0 +1,108 @@
+//! The seed's §3.2 tank with each slope (`cases/solitary_slope_{30,90,150}.toml`), coarse and
+//! shortened so that CI can run all three: Δx = 25 mm (d/10) and the toe at 5 m instead of
+//! 10 m, to t = 8 s. The full cases are measured in the README.
+//!
+//! Each must run to the end — the sanity-check stage stops a run in which a fluid particle
+//! crosses the piston or a wall, so finishing is the "no particle passes through" check — with
+//! a finite pressure history that records the impact (a peak well above hydrostatic) and then
+//! falls back towards hydrostatic, and a run-up well above the still level.
+
+use isph_r::Simulation;
+use isph_r::case;
+use std::path::Path;
+
+struct Outcome {
+    peak_p: f64,
+    t_peak: f64,
+    late_p: f64,
+    runup: f64,
+    area_change: f64,
+}
+
+fn run(angle: u32) -> Outcome {
+    let toe = 5.0;
+    let end = if angle < 90 { toe + 0.45 } else { toe };
+    let scene = case::load(
+        Path::new(&format!("cases/solitary_slope_{angle}.toml")),
+        &[
+            "particles.spacing=0.025".into(),
+            format!("tank.length={toe}"),
+            format!("fluid_block.0.x=[0.1, {end}]"),
+            "time.end=8.0".into(),
+            "output.snapshots=[]".into(),
+        ],
+    )
+    .unwrap();
+    let names: Vec<&str> = scene.sensors.iter().map(|s| s.name.as_str()).collect();
+    let kp = names.iter().position(|&n| n == "p_slope").unwrap();
+    let kr = names.iter().position(|&n| n == "runup").unwrap();
+    let mut sim = Simulation::new(scene);
+    let area0 = sim.particles().fluid_area();
+    let mut p = Vec::new();
+    let mut runup = f64::NEG_INFINITY;
+    sim.run_until(8.0, |_, r| {
+        p.push((r.time, r.readings[kp].unwrap()));
+        runup = runup.max(r.readings[kr].unwrap());
+    })
+    .unwrap_or_else(|e| panic!("{angle}° slope: {e}"));
+    assert!(
+        p.iter().all(|(_, v)| v.is_finite()),
+        "{angle}°: non-finite slope pressure"
+    );
+    // the slope pressure is noisy from step to step (README, Status): the impact is read from
+    // its running mean over 0.1 s
+    let smooth: Vec<(f64, f64)> = p
+        .iter()
+        .map(|&(t, _)| {
+            let w: Vec<f64> = p
+                .iter()
+                .filter(|s| (s.0 - t).abs() <= 0.05)
+                .map(|s| s.1)
+                .collect();
+            (t, w.iter().sum::<f64>() / w.len() as f64)
+        })
+        .collect();
+    let (t_peak, peak_p) =
+        smooth.iter().copied().fold(
+            (0.0, f64::NEG_INFINITY),
+            |a, b| if b.1 > a.1 { b } else { a },
+        );
+    let late: Vec<f64> = p.iter().filter(|s| s.0 >= 7.0).map(|s| s.1).collect();
+    let late_p = late.iter().sum::<f64>() / late.len() as f64;
+    let o = Outcome {
+        peak_p,
+        t_peak,
+        late_p,
+        runup,
+        area_change: sim.particles().fluid_area() / area0 - 1.0,
+    };
+    eprintln!(
+        "{angle}° slope (Δx = 25 mm, toe at 5 m): peak slope pressure (0.1 s mean) {:.0} Pa at {:.2} s, mean over 7–8 s {:.0} Pa, run-up {:.3} m, fluid area change {:+.2} %",
+        o.peak_p,
+        o.t_peak,
+        o.late_p,
+        o.runup,
+        100.0 * o.area_change
+    );
+    o
+}
+
+#[test]
+fn solitary_wave_on_30_90_and_150_degree_slopes() {
+    let hydrostatic = 1000.0 * 9.81 * 0.2;
+    for angle in [30, 90, 150] {
+        let o = run(angle);
+        assert!(
+            o.peak_p > hydrostatic + 0.5 * 1000.0 * 9.81 * 0.05,
+            "{angle}°: no impact recorded (peak {} Pa; the wave alone adds ρgH = 490 Pa)",
+            o.peak_p
+        );
+        assert!(
+            (o.late_p / hydrostatic - 1.0).abs() < 0.25,
+            "{angle}°: the slope pressure has not fallen back towards hydrostatic ({} Pa)",
+            o.late_p
+        );
+        // H = 0.05 m; every slope lifts the water well above the still level
+        assert!(o.runup > 0.05, "{angle}°: run-up {} m", o.runup);
+    }
+}
