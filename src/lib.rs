@@ -6,6 +6,7 @@
 //! [`sensors`]) does no I/O; the front ends and outputs sit at the edge ([`output`]).
 
 pub mod case;
+pub mod fmu;
 pub mod geometry;
 pub mod kernel;
 pub mod neighbors;
@@ -17,4 +18,4 @@ pub mod simulation;
 pub mod solver;
 pub mod wavemaker;
 
-pub use simulation::{NoWaveMaker, Simulation, StepError, StepReport};
+pub use simulation::{NoWaveMaker, SimState, Simulation, StepError, StepReport};

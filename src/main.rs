@@ -1,4 +1,4 @@
-//! The `isph-r` command line: run a case, check a case.
+//! The `isph-r` command line: run a case, check a case, package a case as an FMU.
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -43,6 +43,24 @@ enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
     },
+    /// Package a case (it needs a wave maker) as a co-simulation FMU: the piston follows the
+    /// inputs piston_position [and piston_velocity], the outputs are the case's sensors.
+    Fmu {
+        /// The case file (TOML), e.g. cases/solitary_slope_90.toml.
+        case: PathBuf,
+        /// The FMU file to write, e.g. tank.fmu.
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+        /// FMI version: 2 (FMI 2.0) or 3 (FMI 3.0).
+        #[arg(long, default_value = "2", value_parser = ["2", "3"])]
+        fmi: String,
+        /// Override a case value before packaging (repeatable), as for `run`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// The FMU's shared library [default: libisph_r.so next to this executable].
+        #[arg(long)]
+        library: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -76,6 +94,69 @@ fn main() -> ExitCode {
             set,
             quiet,
         } => run(case, out, set, quiet),
+        Command::Fmu {
+            case,
+            output,
+            fmi,
+            set,
+            library,
+        } => fmu(case, output, &fmi, set, library),
+    }
+}
+
+fn fmu(
+    case_path: PathBuf,
+    output: PathBuf,
+    fmi: &str,
+    set: Vec<String>,
+    library: Option<PathBuf>,
+) -> ExitCode {
+    let scene = match case::load(&case_path, &set) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    let version = if fmi == "3" {
+        isph_r::fmu::FmiVersion::V3
+    } else {
+        isph_r::fmu::FmiVersion::V2
+    };
+    let library = match library {
+        Some(l) => l,
+        None => {
+            let exe = std::env::current_exe().unwrap_or_default();
+            let lib = exe
+                .parent()
+                .map(|d| d.join("libisph_r.so"))
+                .unwrap_or_default();
+            if !lib.is_file() {
+                eprintln!(
+                    "the FMU library {} was not found next to this executable; build it with \
+                     `cargo build --release` (the library is also built as a cdylib) or give \
+                     its path with --library",
+                    lib.display()
+                );
+                return ExitCode::from(2);
+            }
+            lib
+        }
+    };
+    match isph_r::fmu::write_fmu(&scene, version, &library, &output) {
+        Ok(guid) => {
+            eprintln!(
+                "wrote {} (FMI {} co-simulation, case '{}', GUID {guid})",
+                output.display(),
+                version.as_str(),
+                scene.name
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
     }
 }
 

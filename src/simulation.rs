@@ -51,6 +51,19 @@ pub struct StepError {
 #[error("the case has no wave maker: add a [wave_maker] table to drive a piston")]
 pub struct NoWaveMaker;
 
+/// A copy of everything a run carries from one step to the next (particles, time, step count,
+/// the last time step), so that restoring it and stepping again reproduces the same steps.
+/// The piston's motion source is not part of it: whoever replaced it
+/// ([`Simulation::set_piston_motion`]) keeps its own copy. Used by the FMU's
+/// get/set FMU state; kept minimal until the checkpoints of issue 9 replace it.
+#[derive(Debug, Clone)]
+pub struct SimState {
+    ps: Particles,
+    t: f64,
+    step: u64,
+    dt_prev: Option<f64>,
+}
+
 pub struct Simulation {
     scene: Scene,
     cfg: Config,
@@ -118,6 +131,29 @@ impl Simulation {
     /// Solves where the iterative method failed and the direct LU took over.
     pub fn fallback_solves(&self) -> u64 {
         self.ws.fallback_solves
+    }
+
+    /// A copy of the evolving state (see [`SimState`]).
+    pub fn save_state(&self) -> SimState {
+        SimState {
+            ps: self.ps.clone(),
+            t: self.t,
+            step: self.step,
+            dt_prev: self.dt_prev,
+        }
+    }
+
+    /// Puts the run back to a state saved from this simulation (the same scene); the neighbour
+    /// lists are rebuilt for the restored particles.
+    pub fn restore_state(&mut self, s: &SimState) {
+        self.ps.clone_from(&s.ps);
+        self.t = s.t;
+        self.step = s.step;
+        self.dt_prev = s.dt_prev;
+        self.ws.grid.build(&self.ps.pos, self.cfg.search_radius);
+        self.ws
+            .nbr
+            .rebuild(&self.ws.grid, &self.ps.pos, self.cfg.search_radius);
     }
 
     /// Replaces the piston's motion source from now on (an external command stream: a ROS 2

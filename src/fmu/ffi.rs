@@ -1,0 +1,242 @@
+//! What the FMI 2 and FMI 3 entry points share: the instance behind the opaque pointer, the
+//! host's logger, and [`entry`], the one wrapper every entry point runs in. It refuses a null
+//! instance, checks the call against the state machine ([`super::guard`]), catches panics,
+//! logs every refusal and failure through the host's logger, and maps the outcome to a status.
+
+use super::guard::{self, Call, State};
+use super::tank::Tank;
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+/// Status codes, identical in FMI 2 (`fmi2Status`) and FMI 3 (`fmi3Status`).
+pub const OK: c_int = 0;
+pub const ERROR: c_int = 3;
+
+/// FMI 2.0.4 `fmi2CallbackLogger` (variadic: the message is a printf format).
+pub type Fmi2Logger =
+    unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...);
+/// FMI 3.0 `fmi3LogMessageCallback`.
+pub type Fmi3Logger = unsafe extern "C" fn(*mut c_void, c_int, *const c_char, *const c_char);
+
+/// The host's logger.
+pub enum Logger {
+    Fmi2 {
+        cb: Option<Fmi2Logger>,
+        env: *mut c_void,
+        name: CString,
+    },
+    Fmi3 {
+        cb: Option<Fmi3Logger>,
+        env: *mut c_void,
+    },
+}
+
+impl Logger {
+    /// Sends `msg` with `status` in `category` to the host (nothing when it gave no logger).
+    pub fn log(&self, status: c_int, category: &str, msg: &str) {
+        let msg = CString::new(msg.replace('\0', " ")).expect("no NUL left");
+        let category = CString::new(category).expect("category names have no NUL");
+        // SAFETY: the callbacks and their environment were given by the host for this
+        // instance's lifetime (FMI 2.0.4 §2.1.5, FMI 3.0 §2.3.1); the strings outlive the call.
+        unsafe {
+            match self {
+                Logger::Fmi2 {
+                    cb: Some(cb),
+                    env,
+                    name,
+                } => {
+                    // the message goes through "%s", so a '%' in it is not a format directive
+                    cb(
+                        *env,
+                        name.as_ptr(),
+                        status,
+                        category.as_ptr(),
+                        c"%s".as_ptr(),
+                        msg.as_ptr(),
+                    );
+                }
+                Logger::Fmi3 { cb: Some(cb), env } => {
+                    cb(*env, status, category.as_ptr(), msg.as_ptr());
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+/// An FMU instance: what the opaque `fmi2Component` / `fmi3Instance` points to.
+pub struct Instance {
+    pub state: State,
+    pub tank: Tank,
+    pub logger: Logger,
+    pub logging_on: bool,
+    /// `fmi2` or `fmi3`: the prefix of the function names in messages.
+    pub prefix: &'static str,
+}
+
+impl Instance {
+    pub fn error(&self, msg: &str) {
+        self.logger.log(ERROR, "logStatusError", msg);
+    }
+    pub fn event(&self, msg: &str) {
+        if self.logging_on {
+            self.logger.log(OK, "logEvents", msg);
+        }
+    }
+}
+
+/// How an entry point's work ended, other than with a status.
+pub enum Refusal {
+    /// A call the FMU refuses (bad arguments, a value that cannot be set): nothing changed,
+    /// the state stays.
+    Usage(String),
+    /// The work failed part-way (the solver): the instance goes to the error state.
+    Failed(String),
+}
+
+/// Runs `work` for the instance `c` as the FMI function `name`, after checking `call`
+/// against the state machine; on success the state moves as [`guard::after`] says.
+///
+/// # Safety
+/// `c` is null or a pointer this library returned from an instantiate function and that
+/// has not been freed.
+pub unsafe fn entry(
+    c: *mut c_void,
+    call: Call,
+    name: &str,
+    work: impl FnOnce(&mut Instance) -> Result<c_int, Refusal>,
+) -> c_int {
+    if c.is_null() {
+        eprintln!("isph-r FMU: {name} called with a null instance pointer");
+        return ERROR;
+    }
+    // SAFETY: the caller's contract.
+    let inst = unsafe { &mut *(c as *mut Instance) };
+    let prefix = inst.prefix;
+    if let Err(e) = guard::check(inst.state, call) {
+        inst.error(&format!("{prefix}{name}: {e}"));
+        return ERROR;
+    }
+    let outcome = catch_unwind(AssertUnwindSafe(|| work(&mut *inst)));
+    match outcome {
+        Ok(Ok(status)) => {
+            inst.state = guard::after(inst.state, call);
+            status
+        }
+        Ok(Err(Refusal::Usage(msg))) => {
+            inst.error(&format!("{prefix}{name}: {msg}"));
+            ERROR
+        }
+        Ok(Err(Refusal::Failed(msg))) => {
+            inst.state = State::Error;
+            inst.error(&format!(
+                "{prefix}{name}: {msg}; the FMU is now in the error state (reset it, or restore a saved FMU state)"
+            ));
+            ERROR
+        }
+        Err(panic) => {
+            inst.state = State::Error;
+            let what = panic
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "(no message)".into());
+            inst.error(&format!(
+                "{prefix}{name}: internal error (a bug in isph-r, please report it): {what}; \
+                 the FMU is now in the error state"
+            ));
+            ERROR
+        }
+    }
+}
+
+/// Refuses a function this FMU does not provide (its capability flags say so).
+///
+/// # Safety
+/// As [`entry`].
+pub unsafe fn unsupported(c: *mut c_void, name: &str, why: &str) -> c_int {
+    if c.is_null() {
+        eprintln!("isph-r FMU: {name} called with a null instance pointer");
+        return ERROR;
+    }
+    // SAFETY: the caller's contract.
+    let inst = unsafe { &*(c as *const Instance) };
+    inst.error(&format!(
+        "{}{name} is not supported by this FMU: {why}",
+        inst.prefix
+    ));
+    ERROR
+}
+
+/// A C string argument, or None for a null pointer or text that is not UTF-8.
+///
+/// # Safety
+/// `p` is null or points to a NUL-terminated string.
+pub unsafe fn text(p: *const c_char) -> Option<String> {
+    if p.is_null() {
+        return None;
+    }
+    // SAFETY: the caller's contract.
+    unsafe { CStr::from_ptr(p) }
+        .to_str()
+        .ok()
+        .map(str::to_owned)
+}
+
+/// The slices behind an (array pointer, length) pair; None for a null pointer with n > 0.
+///
+/// # Safety
+/// `p` is null or points to `n` valid elements.
+pub unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+    if n == 0 {
+        return Some(&[]);
+    }
+    if p.is_null() {
+        return None;
+    }
+    // SAFETY: the caller's contract.
+    Some(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+/// As [`slice`], mutable.
+///
+/// # Safety
+/// `p` is null or points to `n` valid, writable elements.
+pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+    if n == 0 {
+        return Some(&mut []);
+    }
+    if p.is_null() {
+        return None;
+    }
+    // SAFETY: the caller's contract.
+    Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+/// Builds the tank of an FMU unpacked at `resources` and checks that `token` (GUID /
+/// instantiation token) belongs to its case.
+pub fn load_tank(
+    version: super::description::FmiVersion,
+    resources: &std::path::Path,
+    token: Option<&str>,
+) -> Result<Tank, String> {
+    let path = resources.join("case.toml");
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("cannot read the FMU's case {}: {e}", path.display()))?;
+    let want = super::description::guid(version, &text);
+    match token {
+        Some(t) if t == want => {}
+        Some(t) => {
+            return Err(format!(
+                "the {} {t} does not match this FMU's case (expected {want}): the model \
+                 description and resources/case.toml come from different FMUs",
+                match version {
+                    super::description::FmiVersion::V2 => "GUID",
+                    super::description::FmiVersion::V3 => "instantiation token",
+                }
+            ));
+        }
+        None => return Err("no GUID / instantiation token was given".into()),
+    }
+    Tank::new(text, resources.to_path_buf())
+}

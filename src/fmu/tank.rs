@@ -1,0 +1,311 @@
+//! The tank as the FMU sees it, free of FFI: the case, the variable values, the simulation
+//! built from them, and the communication step.
+//!
+//! **Piston input.** On `DoStep(t, h)` the inputs set at time t are one stamped command
+//! ([`Command`]: position, and velocity if `piston_velocity` was ever set) pushed into a
+//! [`Commanded`] trajectory with [`Hold::Extrapolate`]: over [t, t + h] the piston moves on
+//! from the commanded position at the commanded velocity, x(τ) = x(t) + u(t)(τ − t) (without a
+//! velocity input, u is the slope between the last two commanded positions). At t + h the next
+//! command takes over. Inputs are therefore sampled once per communication step, as FMI
+//! co-simulation defines; against a piston following its law exactly the position is off by up
+//! to ½|a|h² at the end of each step and the velocity by up to |a|h, which shrink with the
+//! communication step.
+//!
+//! **Outputs.** After each step every sensor is sampled (its `every` in the case is ignored:
+//! the master's communication points are the sampling times), as is the simulated time.
+//!
+//! **Time.** The tank's time 0 is the experiment's start time; the case's `time.end` and
+//! output snapshots are not used (the master decides how far to go).
+
+use super::guard::State;
+use super::variables::{Binding, Causality, VariableTable};
+use crate::case::{self, Scene};
+use crate::wavemaker::{Command, Commanded, Hold};
+use crate::{SimState, Simulation};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The running part: built at the end of initialization from the case and the parameters.
+struct Run {
+    sim: Simulation,
+    motion: Commanded,
+    /// The value of every sensor at the end of the last step (index = sensor index).
+    readings: Vec<f64>,
+}
+
+/// A saved FMU state (`fmi2GetFMUstate` / `fmi3GetFMUState`).
+pub struct Snapshot {
+    sim: SimState,
+    motion: Commanded,
+    readings: Vec<f64>,
+    inputs: [f64; 2],
+    velocity_given: bool,
+    spacing: f64,
+    particles: usize,
+}
+
+/// Everything an FMU instance holds apart from its FFI surroundings.
+pub struct Tank {
+    case_text: String,
+    base_dir: PathBuf,
+    table: VariableTable,
+    case_spacing: f64,
+    spacing: f64,
+    /// piston_position, piston_velocity
+    inputs: [f64; 2],
+    velocity_given: bool,
+    start_time: f64,
+    run: Option<Run>,
+}
+
+/// Two communication points closer than this (relative to max(1, |t|)) are the same.
+const TIME_TOLERANCE: f64 = 1e-9;
+
+impl Tank {
+    /// The tank of the case `case_text` (resources/case.toml); `base_dir` is the resources
+    /// directory. The case must validate and have a wave maker.
+    pub fn new(case_text: String, base_dir: PathBuf) -> Result<Self, String> {
+        let scene = case::from_str(&case_text, &base_dir, &[]).map_err(|e| e.to_string())?;
+        if scene.wave_maker.is_none() {
+            return Err(
+                "the case has no wave maker: the FMU drives the piston of a \
+                [wave_maker] table, so the case needs one"
+                    .into(),
+            );
+        }
+        let spacing = scene.particles.spacing;
+        Ok(Self {
+            table: VariableTable::new(&scene),
+            case_text,
+            base_dir,
+            case_spacing: spacing,
+            spacing,
+            inputs: [0.0; 2],
+            velocity_given: false,
+            start_time: 0.0,
+            run: None,
+        })
+    }
+
+    pub fn table(&self) -> &VariableTable {
+        &self.table
+    }
+
+    /// Back to the state right after instantiation (`Reset`).
+    pub fn reset(&mut self) {
+        self.spacing = self.case_spacing;
+        self.inputs = [0.0; 2];
+        self.velocity_given = false;
+        self.start_time = 0.0;
+        self.run = None;
+    }
+
+    pub fn set_start_time(&mut self, t: f64) -> Result<(), String> {
+        if !t.is_finite() {
+            return Err(format!("start time {t} is not a finite number"));
+        }
+        self.start_time = t;
+        Ok(())
+    }
+
+    /// The experiment time: the start time plus the tank's simulated time.
+    pub fn time(&self) -> f64 {
+        self.start_time + self.run.as_ref().map_or(0.0, |r| r.sim.time())
+    }
+
+    fn scene(&self) -> Result<Scene, String> {
+        let set = [format!("particles.spacing={}", self.spacing)];
+        case::from_str(&self.case_text, &self.base_dir, &set).map_err(|e| {
+            format!(
+                "the case with particle_spacing = {} m is not valid: {e}",
+                self.spacing
+            )
+        })
+    }
+
+    /// Builds the simulation from the case and the parameters, if not built yet.
+    pub fn ensure_run(&mut self) -> Result<(), String> {
+        if self.run.is_some() {
+            return Ok(());
+        }
+        let sim = Simulation::new(self.scene()?);
+        let motion = Commanded::new(Hold::Extrapolate);
+        let mut run = Run {
+            sim,
+            motion,
+            readings: Vec::new(),
+        };
+        run.sim
+            .set_piston_motion(Arc::new(run.motion.clone()))
+            .map_err(|e| e.to_string())?;
+        sample(&mut run);
+        self.run = Some(run);
+        Ok(())
+    }
+
+    /// Reads the values of `vrs` into `out` (same length). In initialization mode this builds
+    /// the simulation so that the initial outputs exist.
+    pub fn get(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), String> {
+        let mut bindings = Vec::with_capacity(vrs.len());
+        for &vr in vrs {
+            bindings.push(self.table.get(vr)?.binding);
+        }
+        if bindings.iter().any(|b| matches!(b, Binding::Sensor(_))) {
+            self.ensure_run()?;
+        }
+        for (b, o) in bindings.into_iter().zip(out) {
+            *o = match b {
+                Binding::Time | Binding::SimulatedTime => self.time(),
+                Binding::PistonPosition => self.inputs[0],
+                Binding::PistonVelocity => self.inputs[1],
+                Binding::ParticleSpacing => self.spacing,
+                Binding::Sensor(k) => self.run.as_ref().map_or(f64::NAN, |r| r.readings[k]),
+            };
+        }
+        Ok(())
+    }
+
+    /// Sets `vrs` to `values`: all or nothing. Every value must be finite and every variable
+    /// settable in `state` ([`super::guard::may_set`]).
+    pub fn set(&mut self, state: State, vrs: &[u32], values: &[f64]) -> Result<(), String> {
+        for (&vr, &v) in vrs.iter().zip(values) {
+            let var = self.table.get(vr)?;
+            super::guard::may_set(state, var.causality)
+                .map_err(|e| format!("{} (value reference {vr}) {e}", var.name))?;
+            if !v.is_finite() {
+                return Err(format!(
+                    "{} (value reference {vr}) = {v} refused: values must be finite numbers \
+                     (nothing was set; the simulation is unchanged)",
+                    var.name
+                ));
+            }
+            if var.binding == Binding::ParticleSpacing && v <= 0.0 {
+                return Err(format!(
+                    "particle_spacing (value reference {vr}) = {v} m refused: it must be > 0"
+                ));
+            }
+        }
+        for (&vr, &v) in vrs.iter().zip(values) {
+            match self.table.get(vr)?.binding {
+                Binding::PistonPosition => self.inputs[0] = v,
+                Binding::PistonVelocity => {
+                    self.inputs[1] = v;
+                    self.velocity_given = true;
+                }
+                Binding::ParticleSpacing => {
+                    if v != self.spacing {
+                        self.spacing = v;
+                        self.run = None;
+                    }
+                }
+                _ => unreachable!("may_set refused the other causalities"),
+            }
+        }
+        Ok(())
+    }
+
+    /// Advances from the communication point `t` by `h` (`DoStep`). A usage error
+    /// (`Err(Usage)`) changes nothing; a failed step (`Err(Failed)`) leaves the simulation at
+    /// its last good step.
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepFailure> {
+        let now = self.time();
+        if !(h.is_finite() && h > 0.0) {
+            return Err(StepFailure::Usage(format!(
+                "communication step size {h} s: must be a finite number > 0"
+            )));
+        }
+        if !t.is_finite() || (t - now).abs() > TIME_TOLERANCE * now.abs().max(1.0) {
+            return Err(StepFailure::Usage(format!(
+                "communication point {t} s is not the FMU's time {now} s: DoStep goes on from \
+                 where the previous step ended (to go back, restore a saved FMU state)"
+            )));
+        }
+        self.ensure_run().map_err(StepFailure::Usage)?;
+        let start = self.start_time;
+        let velocity = self.velocity_given.then_some(self.inputs[1]);
+        let run = self.run.as_mut().expect("ensured");
+        let mut motion = run.motion.clone();
+        motion
+            .push(Command {
+                t: run.sim.time(),
+                x: self.inputs[0],
+                u: velocity,
+            })
+            .map_err(|e| StepFailure::Usage(format!("piston input refused: {e}")))?;
+        run.motion = motion;
+        run.sim
+            .set_piston_motion(Arc::new(run.motion.clone()))
+            .map_err(|e| StepFailure::Failed(e.to_string()))?;
+        let target = t + h - start;
+        let result = run.sim.run_until(target, |_, _| {});
+        sample(run);
+        result.map_err(|e| StepFailure::Failed(format!("the tank's solver failed: {e}")))
+    }
+
+    /// A copy of the whole state (only once the simulation runs, i.e. in step mode).
+    pub fn save(&self) -> Result<Snapshot, String> {
+        let run = self
+            .run
+            .as_ref()
+            .ok_or("there is no simulation to save before initialization ends")?;
+        Ok(Snapshot {
+            sim: run.sim.save_state(),
+            motion: run.motion.clone(),
+            readings: run.readings.clone(),
+            inputs: self.inputs,
+            velocity_given: self.velocity_given,
+            spacing: self.spacing,
+            particles: run.sim.particles().len(),
+        })
+    }
+
+    /// Puts back a state saved from this instance.
+    pub fn restore(&mut self, s: &Snapshot) -> Result<(), String> {
+        let run = self
+            .run
+            .as_mut()
+            .ok_or("there is no simulation to restore into before initialization ends")?;
+        if s.spacing != self.spacing || s.particles != run.sim.particles().len() {
+            return Err(format!(
+                "the saved state belongs to another tank ({} particles at {} m spacing; this one \
+                 has {} at {} m)",
+                s.particles,
+                s.spacing,
+                run.sim.particles().len(),
+                self.spacing
+            ));
+        }
+        run.sim.restore_state(&s.sim);
+        run.motion = s.motion.clone();
+        run.sim
+            .set_piston_motion(Arc::new(run.motion.clone()))
+            .map_err(|e| e.to_string())?;
+        run.readings.clone_from(&s.readings);
+        self.inputs = s.inputs;
+        self.velocity_given = s.velocity_given;
+        Ok(())
+    }
+
+    /// The causality of `vr` (for messages).
+    pub fn causality(&self, vr: u32) -> Option<Causality> {
+        self.table.get(vr).ok().map(|v| v.causality)
+    }
+}
+
+/// Why a step did not happen or did not finish.
+#[derive(Debug)]
+pub enum StepFailure {
+    /// Bad arguments or inputs: nothing changed.
+    Usage(String),
+    /// The solver failed during the step.
+    Failed(String),
+}
+
+fn sample(run: &mut Run) {
+    let sim = &run.sim;
+    run.readings = sim
+        .sensors()
+        .iter()
+        .map(|s| s.sample(sim.particles(), sim.workspace(), sim.config()))
+        .collect();
+}
