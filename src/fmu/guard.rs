@@ -138,8 +138,12 @@ pub fn may_set(state: State, causality: Causality) -> Result<(), String> {
             "is a fixed parameter: it can be set only before ExitInitializationMode (the state is '{state}')"
         )),
         Causality::Output | Causality::Independent => Err(format!(
-            "is an {} and cannot be set; only the inputs (and, before the end of initialization, the parameters) can",
-            causality.as_str()
+            "is {} and cannot be set; only the inputs (and, before the end of initialization, the parameters) can",
+            if causality == Causality::Output {
+                "an output"
+            } else {
+                "the independent variable"
+            }
         )),
     }
 }

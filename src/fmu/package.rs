@@ -13,8 +13,11 @@ use crate::case::{self, Scene};
 use std::path::Path;
 use toml::{Table, Value};
 
+/// A file under `resources/`: its name and contents.
+type Resource = (String, Vec<u8>);
+
 /// The packaged case text (and an extra resource file, for a time-series wave maker).
-fn packaged_case(scene: &Scene) -> Result<(String, Option<(String, Vec<u8>)>), String> {
+fn packaged_case(scene: &Scene) -> Result<(String, Option<Resource>), String> {
     let mut table: Table = case::resolved_toml(scene)
         .parse()
         .map_err(|e| format!("the resolved case does not parse back as TOML: {e}"))?;

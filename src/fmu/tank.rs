@@ -5,7 +5,8 @@
 //! ([`Command`]: position, and velocity if `piston_velocity` was ever set) pushed into a
 //! [`Commanded`] trajectory with [`Hold::Extrapolate`]: over [t, t + h] the piston moves on
 //! from the commanded position at the commanded velocity, x(τ) = x(t) + u(t)(τ − t) (without a
-//! velocity input, u is the slope between the last two commanded positions). At t + h the next
+//! velocity input, u is the slope between the last two commanded positions, and 0 for the
+//! first command). At t + h the next
 //! command takes over. Inputs are therefore sampled once per communication step, as FMI
 //! co-simulation defines; against a piston following its law exactly the position is off by up
 //! to ½|a|h² at the end of each step and the velocity by up to |a|h, which shrink with the
@@ -222,8 +223,17 @@ impl Tank {
         }
         self.ensure_run().map_err(StepFailure::Usage)?;
         let start = self.start_time;
-        let velocity = self.velocity_given.then_some(self.inputs[1]);
         let run = self.run.as_mut().expect("ensured");
+        // Without a velocity input the piston moves at the slope between the last two
+        // commands; the first command has none before it (the slope from rest would be a
+        // division by a zero time span), so the piston holds its position then.
+        let velocity = if self.velocity_given {
+            Some(self.inputs[1])
+        } else if run.motion.last().is_none() {
+            Some(0.0)
+        } else {
+            None
+        };
         let mut motion = run.motion.clone();
         motion
             .push(Command {
