@@ -81,8 +81,9 @@ fn run_python(script: &str, args: &[&str]) -> String {
 }
 
 /// The case's own piston law (what `isph-r run` moves the piston by), sampled every `step`
-/// to `end` with its velocity: the FMU's input signal.
-fn write_piston_signal(path: &Path, end: f64, step: f64) {
+/// to `end` with its velocity: the FMU's input signal. `ahead`: at t, the command that makes
+/// the FMU's piston move over [t, t + step] as `run`'s does (see the comparison test).
+fn write_piston_signal(path: &Path, end: f64, step: f64, ahead: bool) {
     let scene = case::load(Path::new(CASE), &[]).unwrap();
     let g = scene.fluid.gravity[1].hypot(scene.fluid.gravity[0]);
     let law = scene.wave_maker.as_ref().unwrap().motion.build(g);
@@ -90,8 +91,14 @@ fn write_piston_signal(path: &Path, end: f64, step: f64) {
     let n = (end / step).round() as usize;
     for k in 0..=n {
         let t = k as f64 * step;
-        let s = law.state(t);
-        text.push_str(&format!("{t:?},{:?},{:?}\n", s.x, s.u));
+        let (x, u) = if ahead {
+            let s = law.state(t + step);
+            (s.x - step * s.u, s.u)
+        } else {
+            let s = law.state(t);
+            (s.x, s.u)
+        };
+        text.push_str(&format!("{t:?},{x:?},{u:?}\n"));
     }
     std::fs::write(path, text).unwrap();
 }
@@ -172,87 +179,305 @@ fn both_fmi_versions_pass_fmpy_validation_and_declare_the_case_sensors() {
     }
 }
 
-/// The FMU, driven through FMPy by the Goring law sampled at the communication points
-/// (position and velocity), against `isph-r run`, where the piston follows the law exactly.
+/// The FMU driven through FMPy by the case's Goring law against `isph-r run`, where the
+/// piston follows the law exactly. Two input signals, at communication step h = 0.01 s:
 ///
-/// The difference comes from input sampling: over each communication step [t, t + h] the FMU
-/// moves the piston on at the commanded velocity u(t), so the piston velocity lags the law's
-/// by up to |a|h and its position by up to ½|a|h² (h = 0.01 s, |a| ≤ 0.6 m/s² here: 6 mm/s
-/// of 0.29 m/s, and 0.03 mm); and the FMU's internal steps land on every communication point
-/// while `run` steps freely, so the two time-step sequences differ too. The pressure answers
-/// to the piston's acceleration and to step-to-step noise of the SPH pressure, so the
-/// tolerance is stated against the pressure's own excursion over the run:
-/// max |p_fmu − p_run| ≤ 10 % of (max p − min p) of the run, and the gauge within 10 % of
-/// the wave height H. The measured figures are printed (README, section FMU).
+/// * **causal** — the law's position and velocity at each communication point t, as a master
+///   has them. Over [t, t + h] the FMU moves the piston on at u(t) (tank.rs), while `run`'s
+///   step moves it with the law's velocity at the end of the step, u(t + dt): the FMU's piston
+///   velocity lags by one step (up to |a|h ≈ 0.6 m/s² × 0.01 s = 6 mm/s of 0.29 m/s) and its
+///   position by up to ½|a|h² = 0.03 mm. Before the wave hits the wall the slope pressure must
+///   agree within 2 % of ρgH (the velocity lag is ≈ 2 % of the piston speed; measured:
+///   printed), the gauge over the whole run within 10 % of H. After the impact, the slope
+///   pressure of this coarse tank jumps by kilopascals from one step to the next (README,
+///   known problems), and a one-step lag moves those jumps: the difference there is printed,
+///   not gated.
+/// * **one step ahead** — at t the FMU is given u(t + h) and x(t + h) − h·u(t + h), so that
+///   over the step it moves exactly as `run`'s piston does. The FMU's steps land on the same
+///   times as `run`'s (dt = dt_max = h here), so the whole histories, impact included, must
+///   agree to round-off (10⁻⁵ ρgH, 10⁻⁶ H): this shows that the causal difference is the input
+///   sampling and nothing else in the FMU.
 #[test]
 fn fmu_driven_by_goring_input_matches_the_cli_run() {
     let dir = work_dir("fmu_vs_run");
-    let fmu = build_fmu(&dir, "2");
+    let (fmu2, fmu3) = (build_fmu(&dir, "2"), build_fmu(&dir, "3"));
     let scene = case::load(Path::new(CASE), &[]).unwrap();
     let end = scene.time.end;
-    let signal = dir.join("piston.csv");
-    write_piston_signal(&signal, end, STEP);
-    let result = dir.join("fmu.csv");
-    let t0 = std::time::Instant::now();
-    run_python(
-        "fmu_simulate.py",
-        &[
-            fmu.to_str().unwrap(),
-            signal.to_str().unwrap(),
-            &end.to_string(),
-            &STEP.to_string(),
-            result.to_str().unwrap(),
-        ],
-    );
-    let fmu_wall = t0.elapsed().as_secs_f64();
+    let g = scene.fluid.gravity[1].hypot(scene.fluid.gravity[0]);
+    let height = match scene.wave_maker.as_ref().unwrap().motion {
+        case::PistonMotionSpec::Goring { height, .. } => height,
+        _ => panic!("the test case has a Goring piston"),
+    };
+    let rho_g_h = scene.fluid.density * g * height;
+    let causal = dir.join("piston.csv");
+    let ahead = dir.join("piston_ahead.csv");
+    write_piston_signal(&causal, end, STEP, false);
+    write_piston_signal(&ahead, end, STEP, true);
+    let simulate = |fmu: &Path, signal: &Path, name: &str| {
+        let result = dir.join(name);
+        let t0 = std::time::Instant::now();
+        run_python(
+            "fmu_simulate.py",
+            &[
+                fmu.to_str().unwrap(),
+                signal.to_str().unwrap(),
+                &end.to_string(),
+                &STEP.to_string(),
+                result.to_str().unwrap(),
+            ],
+        );
+        let wall = t0.elapsed().as_secs_f64();
+        (std::fs::read_to_string(result).unwrap(), wall)
+    };
+    let (causal_text, causal_wall) = simulate(&fmu2, &causal, "fmu2_causal.csv");
+    let (ahead_text, ahead_wall) = simulate(&fmu3, &ahead, "fmu3_ahead.csv");
     let run_dir = dir.join("run");
     let t0 = std::time::Instant::now();
     isph_r(&["run", CASE, "--out", run_dir.to_str().unwrap(), "--quiet"]);
     let run_wall = t0.elapsed().as_secs_f64();
-    let fmu_text = std::fs::read_to_string(&result).unwrap();
-    let run_text = std::fs::read_to_string(run_dir.join("sensors.csv")).unwrap();
-    let (tf, tr) = (column(&fmu_text, "time"), column(&run_text, "time"));
-    assert!(
-        (tf.last().unwrap() - end).abs() < 1e-9,
-        "the FMU stopped at {}",
-        tf.last().unwrap()
+    eprintln!(
+        "wall time: FMU (FMPy simulate_fmu, {} steps) {causal_wall:.1} s (FMI 2) and {ahead_wall:.1} s (FMI 3); isph-r run {run_wall:.1} s",
+        (end / STEP).round()
     );
-    // the FMU's own clock follows the master's
-    let sim_t = column(&fmu_text, "simulated_time");
-    for (a, b) in tf.iter().zip(&sim_t) {
+    let run_text = std::fs::read_to_string(run_dir.join("sensors.csv")).unwrap();
+    let tr = column(&run_text, "time");
+    let (pr, gr) = (column(&run_text, "p_slope"), column(&run_text, "gauge_1m"));
+    // the impact: the first step where the run's slope pressure jumps off its smooth rise
+    let jitter = |k: usize| (pr[k] - 0.5 * (pr[k - 1] + pr[k + 1])).abs();
+    let k_impact = (1..pr.len() - 1)
+        .find(|&k| jitter(k) > 0.01 * rho_g_h)
+        .expect("the wave reaches the wall within the run");
+    let t_impact = tr[k_impact - 1];
+    let incident_rise = pr[..k_impact]
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max)
+        - pr[0];
+    assert!(
+        t_impact > 1.5 && incident_rise > 0.5 * rho_g_h,
+        "the incident wave (to t = {t_impact} s, pressure rise {incident_rise} Pa) is too short to compare"
+    );
+
+    // max |fmu − run| of `name` over the FMU's communication points in [from, to)
+    let worst = |text: &str, name: &str, values: &[f64], from: f64, to: f64| {
+        let (tf, vf) = (column(text, "time"), column(text, name));
         assert!(
-            (a - b).abs() < 1e-9,
-            "simulated_time {b} at master time {a}"
+            (tf.last().unwrap() - end).abs() < 1e-9,
+            "the FMU stopped at {}",
+            tf.last().unwrap()
         );
-    }
-    let height = 0.05;
-    for (name, tolerance_of) in [("p_slope", None), ("gauge_1m", Some(0.1 * height))] {
-        let (pf, pr) = (column(&fmu_text, name), column(&run_text, name));
-        let range = pr.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-            - pr.iter().copied().fold(f64::INFINITY, f64::min);
-        let tol = tolerance_of.unwrap_or(0.1 * range);
-        // from the first step on (at t = 0 the FMU reports the unsolved pressure 0; `run`
-        // writes no row for t = 0)
-        let (mut worst, mut at, mut sum2, mut n) = (0.0_f64, 0.0, 0.0, 0);
-        for (&t, &p) in tf.iter().zip(&pf).filter(|(t, _)| **t >= tr[0] - 1e-12) {
-            let d = (p - interp(&tr, &pr, t)).abs();
-            sum2 += d * d;
-            n += 1;
-            if d > worst {
-                worst = d;
-                at = t;
+        let sim_t = column(text, "simulated_time");
+        for (a, b) in tf.iter().zip(&sim_t) {
+            assert!(
+                (a - b).abs() < 1e-9,
+                "simulated_time {b} at master time {a}"
+            );
+        }
+        let mut w = (0.0_f64, 0.0, 0usize);
+        for (&t, &v) in tf.iter().zip(&vf) {
+            // `run` writes no row for t = 0, where the FMU reports the unsolved pressure 0
+            if t < tr[0] - 1e-12 || t < from || t >= to {
+                continue;
+            }
+            let d = (v - interp(&tr, values, t)).abs();
+            w.2 += 1;
+            if d > w.0 {
+                w = (d, t, w.2);
             }
         }
-        let rms = (sum2 / n as f64).sqrt();
-        eprintln!(
-            "{name}: FMU vs run over {n} communication points: max |diff| {worst:.4e} at t = {at:.2} s, \
-             rms {rms:.4e}; run's range {range:.4e}; tolerance {tol:.4e} \
-             (FMU via FMPy {fmu_wall:.1} s, run {run_wall:.1} s)"
-        );
+        assert!(w.2 > 50, "{name}: only {} points to compare", w.2);
+        (w.0, w.1)
+    };
+    let check = |what: &str, (d, at): (f64, f64), tol: f64| {
+        eprintln!("{what}: max |FMU − run| = {d:.3e} at t = {at:.2} s (tolerance {tol:.3e})");
         assert!(
-            worst <= tol,
-            "{name}: the FMU differs from `isph-r run` by {worst} at t = {at} s, above {tol}"
+            d <= tol,
+            "{what}: the FMU differs from `isph-r run` by {d} at t = {at} s, above {tol}"
         );
-        assert!(range > 0.0 && n > 100, "{name}: nothing to compare");
+    };
+    eprintln!("impact on the wall at t = {t_impact:.2} s; ρgH = {rho_g_h:.1} Pa, H = {height} m");
+    check(
+        "causal input, p_slope before the impact [Pa]",
+        worst(&causal_text, "p_slope", &pr, 0.0, t_impact),
+        0.02 * rho_g_h,
+    );
+    check(
+        "causal input, gauge_1m, whole run [m]",
+        worst(&causal_text, "gauge_1m", &gr, 0.0, f64::INFINITY),
+        0.1 * height,
+    );
+    let (d, at) = worst(&causal_text, "p_slope", &pr, t_impact, f64::INFINITY);
+    eprintln!(
+        "causal input, p_slope from the impact on [Pa]: max |FMU − run| = {d:.3e} at t = {at:.2} s (not gated: the run's own step-to-step jumps there reach {:.3e})",
+        (k_impact..pr.len() - 1).map(jitter).fold(0.0, f64::max)
+    );
+    check(
+        "one step ahead, p_slope, whole run [Pa]",
+        worst(&ahead_text, "p_slope", &pr, 0.0, f64::INFINITY),
+        1e-5 * rho_g_h,
+    );
+    check(
+        "one step ahead, gauge_1m, whole run [m]",
+        worst(&ahead_text, "gauge_1m", &gr, 0.0, f64::INFINITY),
+        1e-6 * height,
+    );
+}
+
+/// Out-of-order calls, bad value references, settings the FMU cannot take, NaN inputs and
+/// null pointers: each returns the error status (3) with a logged message naming the problem,
+/// the process survives (the script reaches its end), the instance still steps afterwards,
+/// and a refused NaN leaves the simulation exactly as it was.
+#[test]
+fn out_of_order_calls_and_nan_inputs_are_refused_cleanly() {
+    let dir = work_dir("fmu_misuse");
+    for version in ["2", "3"] {
+        let fmu = build_fmu(&dir, version);
+        let out = run_python("fmu_misuse.py", &[fmu.to_str().unwrap()]);
+        let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+        let records = r["records"].as_array().unwrap();
+        let record = |case: &str| {
+            records
+                .iter()
+                .find(|x| x["case"] == case)
+                .unwrap_or_else(|| panic!("FMI {version}: no record '{case}'"))
+        };
+        let refused = |case: &str, words: &[&str]| {
+            let x = record(case);
+            assert_eq!(x["status"], 3, "FMI {version}, {case}: {x}");
+            let msgs = x["messages"].to_string();
+            for w in words {
+                assert!(
+                    msgs.contains(w),
+                    "FMI {version}, {case}: '{w}' not in the log {msgs}"
+                );
+            }
+        };
+        refused(
+            "doStep before initialization",
+            &["DoStep is not allowed in state 'instantiated'", "step mode"],
+        );
+        refused(
+            "exitInitializationMode before enterInitializationMode",
+            &["not allowed in state 'instantiated'"],
+        );
+        refused(
+            "enterInitializationMode in step mode",
+            &["not allowed in state 'step mode'"],
+        );
+        refused(
+            "get with a bad value reference",
+            &["value reference 999 does not exist", "0 to"],
+        );
+        refused("set an output", &["is an output and cannot be set"]);
+        refused("set the time", &["cannot be set"]);
+        refused(
+            "set the fixed parameter in step mode",
+            &["particle_spacing", "fixed parameter"],
+        );
+        refused(
+            "doStep at a wrong communication point",
+            &["communication point 0.5 s is not the FMU's time 0 s"],
+        );
+        refused("doStep with a zero step", &["step size 0 s"]);
+        refused("doStep with a NaN step", &["step size NaN s"]);
+        refused(
+            "set piston_position to NaN",
+            &["piston_position", "NaN refused"],
+        );
+        refused(
+            "set piston_velocity to infinity",
+            &["piston_velocity", "inf refused"],
+        );
+        refused(
+            "set position and NaN velocity together",
+            &["NaN refused", "nothing was set"],
+        );
+        refused(
+            "get into a null array",
+            &["null value-reference or value array"],
+        );
+        // no instance, so no logger to tell: only the status
+        assert_eq!(record("a null instance")["status"], 3, "FMI {version}");
+        refused(
+            "a function the FMU does not provide",
+            &["is not supported by this FMU"],
+        );
+        refused(
+            "doStep after terminate",
+            &["not allowed in state 'terminated'"],
+        );
+        for ok in ["set piston_position", "good step 1", "good step 2"] {
+            assert!(
+                record(ok)["status"].is_null(),
+                "FMI {version}, {ok}: {}",
+                record(ok)
+            );
+        }
+        // the refused NaN changed nothing: the inputs are the last good ones, and the steps
+        // after it give what a fresh instance without the refused calls gives
+        assert_eq!(
+            r["after_nan"],
+            serde_json::json!([0.001, 0.0]),
+            "FMI {version}"
+        );
+        assert_eq!(r["good_steps"], r["fresh_steps"], "FMI {version}");
+        assert!(r["good_steps"][1].as_f64().unwrap().is_finite());
+        let g = &r["bad_guid"];
+        assert_eq!(g["instantiated"], false, "FMI {version}: {g}");
+        assert!(
+            g["messages"]
+                .to_string()
+                .contains("does not match this FMU's case"),
+            "FMI {version}: {g}"
+        );
+    }
+}
+
+/// Save the FMU state at t = 1.5 s, run on to 2.6 s (through the start of the impact, where
+/// the pressure is most sensitive), restore, run the same steps again: the outputs of the two
+/// runs are bit-identical, and restoring puts back the time and the outputs of the save.
+#[test]
+fn saved_state_restored_gives_bit_identical_outputs() {
+    let dir = work_dir("fmu_state");
+    let signal = dir.join("piston.csv");
+    write_piston_signal(&signal, 3.0, STEP, false);
+    for version in ["2", "3"] {
+        let fmu = build_fmu(&dir, version);
+        let out = run_python(
+            "fmu_state.py",
+            &[
+                fmu.to_str().unwrap(),
+                signal.to_str().unwrap(),
+                "1.5",
+                "2.6",
+            ],
+        );
+        let r: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert!(
+            (r["restored_time"].as_f64().unwrap() - 1.5).abs() < 1e-12,
+            "FMI {version}: {}",
+            r["restored_time"]
+        );
+        assert_eq!(
+            r["restored"], r["at_save"],
+            "FMI {version}: restoring did not put back the outputs"
+        );
+        let (first, second) = (
+            r["first"].as_array().unwrap(),
+            r["second"].as_array().unwrap(),
+        );
+        assert_eq!(first.len(), second.len());
+        assert!(first.len() >= 100, "FMI {version}: {} steps", first.len());
+        // the run moved on: the sensors change along it (else the comparison proves nothing)
+        let sensors = |row: &serde_json::Value| row.as_array().unwrap()[1..].to_vec();
+        assert_ne!(sensors(&first[0]), sensors(&first[first.len() - 1]));
+        if let Some(k) = (0..first.len()).find(|&k| first[k] != second[k]) {
+            panic!(
+                "FMI {version}: after restoring, communication point {k} gave {} instead of {} \
+                 (outputs {}; as float.hex): if only the last digits differ, a parallel \
+                 reduction summed in another order (try RAYON_NUM_THREADS=1 to tell)",
+                second[k], first[k], r["outputs"]
+            );
+        }
     }
 }
