@@ -19,7 +19,7 @@
 //! output snapshots are not used (the master decides how far to go).
 
 use super::guard::State;
-use super::variables::{Binding, Causality, VariableTable};
+use super::variables::{Binding, VariableTable};
 use crate::case::{self, Scene};
 use crate::wavemaker::{Command, Commanded, Hold};
 use crate::{SimState, Simulation};
@@ -41,8 +41,6 @@ pub struct Snapshot {
     readings: Vec<f64>,
     inputs: [f64; 2],
     velocity_given: bool,
-    spacing: f64,
-    particles: usize,
 }
 
 /// Everything an FMU instance holds apart from its FFI surroundings.
@@ -264,41 +262,26 @@ impl Tank {
             readings: run.readings.clone(),
             inputs: self.inputs,
             velocity_given: self.velocity_given,
-            spacing: self.spacing,
-            particles: run.sim.particles().len(),
         })
     }
 
-    /// Puts back a state saved from this instance.
+    /// Puts back a state saved from this instance (the simulation refuses one of another
+    /// particle layout).
     pub fn restore(&mut self, s: &Snapshot) -> Result<(), String> {
         let run = self
             .run
             .as_mut()
             .ok_or("there is no simulation to restore into before initialization ends")?;
-        if s.spacing != self.spacing || s.particles != run.sim.particles().len() {
-            return Err(format!(
-                "the saved state belongs to another tank ({} particles at {} m spacing; this one \
-                 has {} at {} m)",
-                s.particles,
-                s.spacing,
-                run.sim.particles().len(),
-                self.spacing
-            ));
-        }
-        run.sim.restore_state(&s.sim);
-        run.motion = s.motion.clone();
         run.sim
-            .set_piston_motion(Arc::new(run.motion.clone()))
-            .map_err(|e| e.to_string())?;
+            .restore_state(&s.sim)
+            .map_err(|e| format!("the saved state belongs to another tank: {e}"))?;
+        // the simulation's state holds the piston's motion source too; this copy is the one
+        // the next commands are pushed into
+        run.motion = s.motion.clone();
         run.readings.clone_from(&s.readings);
         self.inputs = s.inputs;
         self.velocity_given = s.velocity_given;
         Ok(())
-    }
-
-    /// The causality of `vr` (for messages).
-    pub fn causality(&self, vr: u32) -> Option<Causality> {
-        self.table.get(vr).ok().map(|v| v.causality)
     }
 }
 
