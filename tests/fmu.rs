@@ -481,3 +481,65 @@ fn saved_state_restored_gives_bit_identical_outputs() {
         }
     }
 }
+
+/// A case without a wave maker cannot become an FMU (nothing for the inputs to drive); a
+/// time-series wave maker travels inside the FMU (its file is copied into resources/), and
+/// the FMU loads and steps from any working directory.
+#[test]
+fn packaging_refuses_a_tank_without_piston_and_embeds_a_time_series() {
+    let dir = work_dir("fmu_package");
+    let out = Command::new(env!("CARGO_BIN_EXE_isph-r"))
+        .args(["fmu", "cases/dam_break_square.toml", "-o"])
+        .arg(dir.join("dam.fmu"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("has no wave maker"), "{err}");
+    assert!(!dir.join("dam.fmu").exists());
+
+    let text = std::fs::read_to_string(CASE).unwrap();
+    let ts = text.replace(
+        "kind = \"goring\"\nx = 0.1\nheight = 0.05\ndepth = 0.25",
+        "kind = \"time_series\"\nx = 0.1\nfile = \"stroke.csv\"",
+    );
+    assert_ne!(ts, text);
+    let case_dir = dir.join("case");
+    std::fs::create_dir_all(&case_dir).unwrap();
+    std::fs::write(case_dir.join("tank.toml"), ts).unwrap();
+    std::fs::write(case_dir.join("stroke.csv"), "t,x\n0,0\n1,0.05\n3,0.1\n").unwrap();
+    let fmu = dir.join("ts.fmu");
+    isph_r(&[
+        "fmu",
+        case_dir.join("tank.toml").to_str().unwrap(),
+        "-o",
+        fmu.to_str().unwrap(),
+    ]);
+    let report: serde_json::Value =
+        serde_json::from_str(&run_python("fmu_validate.py", &[fmu.to_str().unwrap()])).unwrap();
+    assert_eq!(report[0]["problems"], serde_json::json!([]));
+    assert!(
+        report[0]["entries"]
+            .to_string()
+            .contains("resources/piston_time_series.csv"),
+        "{}",
+        report[0]["entries"]
+    );
+    // the case file and its series are gone: the FMU needs only itself
+    std::fs::remove_dir_all(&case_dir).unwrap();
+    let signal = dir.join("signal.csv");
+    write_piston_signal(&signal, 0.1, STEP, false);
+    let result = dir.join("ts.csv");
+    run_python(
+        "fmu_simulate.py",
+        &[
+            fmu.to_str().unwrap(),
+            signal.to_str().unwrap(),
+            "0.05",
+            &STEP.to_string(),
+            result.to_str().unwrap(),
+        ],
+    );
+    let t = column(&std::fs::read_to_string(result).unwrap(), "simulated_time");
+    assert!((t.last().unwrap() - 0.05).abs() < 1e-9, "{t:?}");
+}
