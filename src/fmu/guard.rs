@@ -91,7 +91,7 @@ pub fn allowed_in(call: Call) -> &'static [State] {
         Call::SetupExperiment | Call::EnterInitializationMode => &[Instantiated],
         Call::ExitInitializationMode => &[InitializationMode],
         Call::DoStep => &[StepMode],
-        Call::Terminate => &[StepMode],
+        Call::Terminate => &[StepMode, Error],
         Call::GetValues => &[InitializationMode, StepMode, Terminated, Error],
         Call::SetValues => &[Instantiated, InitializationMode, StepMode],
         // a state exists once the tank is built, at the end of initialization

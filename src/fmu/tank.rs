@@ -302,3 +302,67 @@ fn sample(run: &mut Run) {
         .map(|s| s.sample(sim.particles(), sim.workspace(), sim.config()))
         .collect();
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tank() -> Tank {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/cases");
+        let text = std::fs::read_to_string(format!("{dir}/fmu_tank.toml")).unwrap();
+        let mut t = Tank::new(text, dir.into()).unwrap();
+        // coarser than the case, for speed
+        let spacing = t.table().vr_of(Binding::ParticleSpacing).unwrap();
+        t.set(State::Instantiated, &[spacing], &[0.05]).unwrap();
+        t.ensure_run().unwrap();
+        t
+    }
+
+    fn outputs(t: &mut Tank) -> Vec<f64> {
+        let vrs: Vec<u32> = (0..t.table().variables().len() as u32).collect();
+        let mut out = vec![0.0; vrs.len()];
+        t.get(&vrs, &mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn refused_inputs_and_steps_change_nothing() {
+        let mut t = tank();
+        let x = t.table().vr_of(Binding::PistonPosition).unwrap();
+        let u = t.table().vr_of(Binding::PistonVelocity).unwrap();
+        t.set(State::StepMode, &[x], &[0.001]).unwrap();
+        let before = outputs(&mut t);
+        let e = t
+            .set(State::StepMode, &[x, u], &[0.002, f64::NAN])
+            .unwrap_err();
+        assert!(e.contains("piston_velocity") && e.contains("NaN"), "{e}");
+        assert!(matches!(t.do_step(0.3, 0.01), Err(StepFailure::Usage(_))));
+        assert!(matches!(t.do_step(0.0, -1.0), Err(StepFailure::Usage(_))));
+        assert!(t.get(&[99], &mut [0.0]).is_err());
+        assert_eq!(outputs(&mut t), before);
+        t.do_step(0.0, 0.01).unwrap();
+        assert_eq!(t.time(), 0.01);
+    }
+
+    #[test]
+    fn a_restored_state_repeats_the_steps_exactly() {
+        let mut t = tank();
+        let x = t.table().vr_of(Binding::PistonPosition).unwrap();
+        let go = |t: &mut Tank, k: usize| {
+            let time = k as f64 * 0.02;
+            t.set(State::StepMode, &[x], &[0.01 * time]).unwrap();
+            t.do_step(time, 0.02).unwrap();
+            outputs(t)
+        };
+        for k in 0..3 {
+            go(&mut t, k);
+        }
+        let saved = t.save().unwrap();
+        let first: Vec<_> = (3..6).map(|k| go(&mut t, k)).collect();
+        t.restore(&saved).unwrap();
+        assert_eq!(t.time(), 3.0 * 0.02);
+        let second: Vec<_> = (3..6).map(|k| go(&mut t, k)).collect();
+        assert_eq!(first, second);
+        assert_ne!(first[0], first[2]);
+    }
+}
