@@ -326,6 +326,26 @@ mod tests {
     }
 
     #[test]
+    fn the_spacing_parameter_builds_the_tank_and_a_bad_one_is_named() {
+        let mut t = tank();
+        assert_eq!(t.run.as_ref().unwrap().sim.particles().dx, 0.05);
+        let spacing = t.table().vr_of(Binding::ParticleSpacing).unwrap();
+        // in range for the setter, too coarse for the case (the validation says why)
+        t.set(State::InitializationMode, &[spacing], &[0.3])
+            .unwrap();
+        assert!(t.run.is_none());
+        let e = t.ensure_run().unwrap_err();
+        assert!(
+            e.contains("particle_spacing = 0.3 m") && e.contains("particles.spacing"),
+            "{e}"
+        );
+        assert!(
+            t.set(State::InitializationMode, &[spacing], &[-1.0])
+                .is_err()
+        );
+    }
+
+    #[test]
     fn refused_inputs_and_steps_change_nothing() {
         let mut t = tank();
         let x = t.table().vr_of(Binding::PistonPosition).unwrap();
