@@ -53,6 +53,13 @@ struct Scratch {
 
 /// Fills `ws.alpha_star`: the kernel-sum density ratio at the predicted positions
 /// r* = rⁿ + Δt u*. Needs [`wall_values`] first.
+///
+/// A particle with a slanted wall (a slope other than 90°) in its support gets 1, i.e. no
+/// density term: the slope's wall layers run along it and meet the water's square lattice at
+/// a seam, where the kernel sum of water at rest is a few per cent off 1 and varies along the
+/// slope. Read as compression or expansion it drove a flow along a 30° slope from the first
+/// step (|u| ≈ 0.25 m/s after 1 s of still water); without it the water there is held
+/// divergence-free by the Rankine rows alone and still water stays at rest.
 pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
     let k = &cfg.kernel;
     let dt = clock.dt;
@@ -66,6 +73,7 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
         ]
     };
     let w0 = k.w(0.0);
+    let support = k.support();
     let mut out = std::mem::take(&mut ws.alpha_star);
     out.resize(ps.len(), 0.0);
     out.par_iter_mut().enumerate().for_each(|(i, a)| {
@@ -74,13 +82,20 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
             return;
         }
         let xi = star(i);
-        let s: f64 = ws
-            .nbr
-            .of(i)
-            .iter()
-            .map(|&j| k.w(norm(sub(star(j as usize), xi))) * ps.vol[j as usize])
-            .sum();
-        *a = (s + w0 * ps.vol[i]) / cfg.lattice_sum;
+        let mut s = w0 * ps.vol[i];
+        for &j in ws.nbr.of(i) {
+            let j = j as usize;
+            let r = norm(sub(star(j), xi));
+            if r < support && ps.kind[j] != Kind::Fluid {
+                let n = ps.normal[j];
+                if (n[0] * n[1]).abs() > 1e-9 {
+                    *a = 1.0;
+                    return;
+                }
+            }
+            s += k.w(r) * ps.vol[j];
+        }
+        *a = s / cfg.lattice_sum;
     });
     ws.alpha_star = out;
 }
