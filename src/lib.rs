@@ -6,6 +6,7 @@
 //! [`sensors`]) does no I/O; the front ends and outputs sit at the edge ([`output`]).
 
 pub mod case;
+pub mod fmu;
 pub mod geometry;
 pub mod kernel;
 pub mod neighbors;
