@@ -3,17 +3,22 @@
 //! pressure is approximated (Zheng, Hu, Ma & Duan 2015; Zheng, Ma & Duan 2014).
 //!
 //! The physics core ([`solver`], [`particles`], [`kernel`], [`neighbors`], [`geometry`],
-//! [`sensors`]) does no I/O; the front ends and outputs sit at the edge ([`output`]).
+//! [`sensors`]) does no I/O; the front ends and outputs sit at the edge: every output is a
+//! [`sink::Sink`] fed one [`sink::Frame`] per step ([`output`], [`record`]), and [`msgs`] holds
+//! the ROS 2 messages they carry.
 
 pub mod case;
 pub mod geometry;
 pub mod kernel;
+pub mod msgs;
 pub mod neighbors;
 pub mod output;
 pub mod particles;
 pub mod plot;
+pub mod record;
 pub mod sensors;
 pub mod simulation;
+pub mod sink;
 pub mod solver;
 pub mod wavemaker;
 

@@ -1,4 +1,5 @@
-//! The `isph-r` command line: run a case, check a case.
+//! The `isph-r` command line: run a case (optionally recording it to MCAP), check a case,
+//! inspect and replay a recording.
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -6,8 +7,12 @@ use isph_r::Simulation;
 use isph_r::case;
 use isph_r::output::RunRecorder;
 use isph_r::particles::Kind;
+use isph_r::record::{self, McapRecorder, RecordOptions, ReplayOptions};
+use isph_r::sink::{CsvPlots, Frame, Sink};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 #[derive(Parser)]
@@ -36,6 +41,35 @@ enum Command {
         /// No progress bar (a line every 10 % instead).
         #[arg(long)]
         quiet: bool,
+        /// Also record every topic to this MCAP file (rosbag2 MCAP profile, CDR, zstd).
+        #[arg(long, value_name = "FILE.mcap")]
+        record: Option<PathBuf>,
+        /// Record the particle cloud every N steps (sensors and status go out every step).
+        #[arg(long, value_name = "N", default_value_t = 1,
+              value_parser = clap::value_parser!(u64).range(1..))]
+        record_particles_every: u64,
+    },
+    /// Show a recording's topics, types, message counts, time range and case metadata.
+    Inspect {
+        /// The recording, e.g. out.mcap.
+        file: PathBuf,
+    },
+    /// Play a recording back through the CSV and plots outputs (sensors.csv, PNG plots).
+    Replay {
+        /// The recording, e.g. out.mcap.
+        file: PathBuf,
+        /// Output directory [default: runs/<case name>-replay].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Simulated seconds per wall second (0: as fast as possible).
+        #[arg(long, default_value_t = 1.0, value_parser = parse_rate)]
+        rate: f64,
+        /// As fast as possible (the same as --rate 0).
+        #[arg(long)]
+        fast: bool,
+        /// Only these topics, comma-separated (default: all).
+        #[arg(long, value_delimiter = ',', value_name = "TOPIC,...")]
+        topics: Vec<String>,
     },
     /// Validate a case without running it; print the resolved case and the step's stages.
     Check {
@@ -75,11 +109,104 @@ fn main() -> ExitCode {
             out,
             set,
             quiet,
-        } => run(case, out, set, quiet),
+            record,
+            record_particles_every,
+        } => run(
+            case,
+            out,
+            set,
+            quiet,
+            record.map(|p| {
+                (
+                    p,
+                    RecordOptions {
+                        particles_every: record_particles_every,
+                        ..RecordOptions::default()
+                    },
+                )
+            }),
+        ),
+        Command::Inspect { file } => match record::inspect(&file) {
+            Ok(r) => {
+                println!("{}: {r}", file.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(1)
+            }
+        },
+        Command::Replay {
+            file,
+            out,
+            rate,
+            fast,
+            topics,
+        } => replay(file, out, if fast { 0.0 } else { rate }, topics),
     }
 }
 
-fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) -> ExitCode {
+fn parse_rate(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(r) if r.is_finite() && r >= 0.0 => Ok(r),
+        _ => Err(format!(
+            "{s}: must be a number ≥ 0 (simulated seconds per wall second; 0 = as fast as possible)"
+        )),
+    }
+}
+
+fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -> ExitCode {
+    let mut dir = None;
+    let opts = ReplayOptions { rate, topics };
+    let result = record::replay(&file, &opts, |scene| {
+        let d = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-replay", scene.name)));
+        eprintln!(
+            "replaying {} ({}) → {}",
+            file.display(),
+            scene.name,
+            d.display()
+        );
+        let sink = CsvPlots::create(&d, scene).map_err(|e| format!("{}: {e}", d.display()))?;
+        dir = Some(d);
+        Ok(vec![Box::new(sink) as Box<dyn Sink>])
+    });
+    match result {
+        Ok(n) => {
+            eprintln!(
+                "replayed {n} frames; wrote {}",
+                dir.unwrap_or_default().display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// SIGINT and SIGTERM set this to the signal's number; the run loop stops at the next step.
+fn stop_on_signals() -> Arc<AtomicUsize> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let flag = Arc::new(AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM] {
+        // a second signal while the first is being handled ends the process at once
+        let _ = signal_hook::flag::register_conditional_default(
+            sig,
+            Arc::new(std::sync::atomic::AtomicBool::new(false)),
+        );
+        let _ = signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize);
+    }
+    flag
+}
+
+fn run(
+    case_path: PathBuf,
+    out: Option<PathBuf>,
+    set: Vec<String>,
+    quiet: bool,
+    record: Option<(PathBuf, RecordOptions)>,
+) -> ExitCode {
     let scene = match case::load(&case_path, &set) {
         Ok(s) => s,
         Err(e) => {
@@ -109,6 +236,17 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
             return ExitCode::from(1);
         }
     };
+    let mut mcap = match &record {
+        Some((path, opts)) => match McapRecorder::create(path, sim.scene(), *opts) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                eprintln!("cannot record: {e}");
+                return ExitCode::from(1);
+            }
+        },
+        None => None,
+    };
+    let signal = stop_on_signals();
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -122,10 +260,31 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
     let mut io_error = None;
     let mut last_decile = 0;
     let mut result = Ok(());
-    for target in snapshots.iter().copied().chain(std::iter::once(end)) {
-        result = sim.run_until(target, |sim, r| {
-            if let Err(e) = rec.record(r) {
+    let mut record_error = None;
+    let mut interrupted = None;
+    'targets: for target in snapshots.iter().copied().chain(std::iter::once(end)) {
+        while sim.time() < target - 1e-12 {
+            let sig = signal.load(Ordering::Relaxed);
+            if sig != 0 {
+                interrupted = Some(sig);
+                break 'targets;
+            }
+            let r = match sim.step_towards(target) {
+                Ok(r) => r,
+                Err(e) => {
+                    result = Err(e);
+                    break 'targets;
+                }
+            };
+            if let Err(e) = rec.record(&r) {
                 io_error.get_or_insert(e);
+            }
+            if let Some(m) = mcap.as_mut().filter(|_| record_error.is_none()) {
+                let f = Frame::from_step(&sim, &r, m.wants_particles(r.step), 0);
+                if let Err(e) = m.frame(&f) {
+                    eprintln!("error recording: {e}; recording stops here");
+                    record_error = Some(e);
+                }
             }
             let frac = sim.time() / end;
             bar.set_position((frac * 1000.0) as u64);
@@ -146,9 +305,6 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
                     r.step
                 );
             }
-        });
-        if result.is_err() {
-            break;
         }
         if (target < end || snapshots.contains(&end))
             && let Err(e) = rec.snapshot(&sim)
@@ -158,7 +314,31 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
     }
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    let error = result.as_ref().err().map(|e| e.to_string());
+    if let Some(sig) = interrupted {
+        let name = if sig == signal_hook::consts::SIGINT as usize {
+            "SIGINT"
+        } else {
+            "SIGTERM"
+        };
+        eprintln!(
+            "interrupted by {name} at t = {:.6} s (step {}); finishing the outputs",
+            sim.time(),
+            sim.steps()
+        );
+    }
+    if let Some((path, _)) = &record
+        && let Some(m) = mcap.take()
+    {
+        match m.close() {
+            Ok(n) => eprintln!("recorded {n} messages to {}", path.display()),
+            Err(e) => eprintln!("error finishing the recording: {e}"),
+        }
+    }
+    let error = result
+        .as_ref()
+        .err()
+        .map(|e| e.to_string())
+        .or(interrupted.map(|s| format!("interrupted by signal {s}")));
     if let Err(e) = &result {
         eprintln!("error: {e}");
         let path = rec.dir().join("last_good_state.png");
@@ -204,7 +384,9 @@ fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) 
         }
         Err(e) => eprintln!("error writing results: {e}"),
     }
-    if result.is_err() {
+    if let Some(sig) = interrupted {
+        ExitCode::from(128 + sig as u8)
+    } else if result.is_err() || record_error.is_some() {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS

@@ -95,6 +95,28 @@ impl Sensor {
         step.is_multiple_of(self.every as u64)
     }
 
+    /// The point of the slope's surface whose still-water depth is `depth`.
+    fn slope_point(&self, depth: f64) -> [f64; 2] {
+        let (toe, dir, _) = self.slope.expect("validated: a slope tank");
+        let s = (self.still_level - depth) / dir[1];
+        [toe[0] + s * dir[0], toe[1] + s * dir[1]]
+    }
+
+    /// The sensor's reference point, m: where a pressure probe measures; a wave gauge's line
+    /// at the still-water level; the surge front's origin and the column height's wall line on
+    /// the bed; the slope's toe for run-up.
+    pub fn position(&self, cfg: &Config) -> [f64; 2] {
+        let bed = cfg.bounds[2];
+        match self.kind {
+            SensorKind::SurgeFront { origin_x } => [origin_x, bed],
+            SensorKind::ColumnHeight { wall_x } => [wall_x, bed],
+            SensorKind::WaveGauge { x } => [x, self.still_level],
+            SensorKind::PressureProbe { position } => position,
+            SensorKind::WallPressure { depth } => self.slope_point(depth),
+            SensorKind::RunUp => self.slope.map_or([0.0, bed], |(toe, _, _)| toe),
+        }
+    }
+
     pub fn sample(&self, ps: &Particles, ws: &Workspace, cfg: &Config) -> f64 {
         let dx = cfg.dx;
         let connected = |i: usize| {
@@ -124,9 +146,7 @@ impl Sensor {
             SensorKind::WaveGauge { x } => edge(1, &|p| (p[0] - x).abs() < dx) - self.still_level,
             SensorKind::PressureProbe { position } => probe_pressure(ps, ws, cfg, position),
             SensorKind::WallPressure { depth } => {
-                let (toe, dir, _) = self.slope.expect("validated: a slope tank");
-                let s = (self.still_level - depth) / dir[1];
-                probe_pressure(ps, ws, cfg, [toe[0] + s * dir[0], toe[1] + s * dir[1]])
+                probe_pressure(ps, ws, cfg, self.slope_point(depth))
             }
             SensorKind::RunUp => {
                 let (toe, _, n) = self.slope.expect("validated: a slope tank");

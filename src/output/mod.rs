@@ -7,6 +7,7 @@ pub mod reference;
 use crate::case::{self, Scene};
 use crate::particles::{Kind, Particles};
 use crate::plot::{Figure, Snapshot};
+use crate::sensors::Sensor;
 use crate::simulation::{Simulation, StepReport};
 use serde::Serialize;
 use std::fs::File;
@@ -38,19 +39,21 @@ struct Stats {
 
 impl RunRecorder {
     pub fn create(dir: &Path, sim: &Simulation) -> std::io::Result<Self> {
+        Self::create_for(dir, sim.scene(), sim.sensors())
+    }
+
+    /// For a scene and its sensors without a simulation (a replay).
+    pub fn create_for(dir: &Path, scene: &Scene, sensors: &[Sensor]) -> std::io::Result<Self> {
         std::fs::create_dir_all(dir)?;
         let mut csv = BufWriter::new(File::create(dir.join("sensors.csv"))?);
-        let names: Vec<String> = sim.sensors().iter().map(|s| s.name.clone()).collect();
-        let units = sim.sensors().iter().map(|s| s.unit()).collect();
+        let names: Vec<String> = sensors.iter().map(|s| s.name.clone()).collect();
+        let units = sensors.iter().map(|s| s.unit()).collect();
         write!(csv, "time")?;
         for n in &names {
             write!(csv, ",{n}")?;
         }
         writeln!(csv)?;
-        std::fs::write(
-            dir.join("case.resolved.toml"),
-            case::resolved_toml(sim.scene()),
-        )?;
+        std::fs::write(dir.join("case.resolved.toml"), case::resolved_toml(scene))?;
         Ok(Self {
             dir: dir.to_path_buf(),
             csv,
@@ -69,6 +72,11 @@ impl RunRecorder {
         &self.dir
     }
 
+    /// The sensor names, the CSV's columns after time.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
     /// Records one step's report (a CSV row when any sensor sampled).
     pub fn record(&mut self, r: &StepReport) -> std::io::Result<()> {
         let s = &mut self.stats;
@@ -80,15 +88,20 @@ impl RunRecorder {
         s.dt_max = s.dt_max.max(r.dt);
         s.free_surface_max = s.free_surface_max.max(r.free_surface_particles);
         s.clamped_sum += r.clamped_particles as u64;
-        if r.readings.iter().all(Option::is_none) {
+        self.row(r.time, &r.readings)
+    }
+
+    /// Writes a CSV row of readings at time `time` (none when no sensor sampled).
+    pub fn row(&mut self, time: f64, readings: &[Option<f64>]) -> std::io::Result<()> {
+        if readings.iter().all(Option::is_none) {
             return Ok(());
         }
-        write!(self.csv, "{:.9}", r.time)?;
-        for (k, v) in r.readings.iter().enumerate() {
+        write!(self.csv, "{time:.9}")?;
+        for (k, v) in readings.iter().enumerate() {
             match v {
                 Some(v) => {
                     write!(self.csv, ",{v:.9e}")?;
-                    self.series[k].push((r.time, *v));
+                    self.series[k].push((time, *v));
                 }
                 None => write!(self.csv, ",")?,
             }
@@ -114,16 +127,15 @@ impl RunRecorder {
         Ok(path)
     }
 
-    /// Writes the plots and `summary.json`; returns the summary.
-    pub fn finish(
-        mut self,
-        sim: &Simulation,
-        wall_time: f64,
-        error: Option<String>,
-    ) -> std::io::Result<Summary> {
+    /// Flushes `sensors.csv` and draws one plot per sensor (with its reference data, where the
+    /// case names some); returns the sensors' summaries.
+    pub fn finish_plots(
+        &mut self,
+        scene: &Scene,
+        sensors: &[Sensor],
+    ) -> std::io::Result<Vec<SensorSummary>> {
         self.csv.flush()?;
-        let scene = sim.scene();
-        let mut sensors = Vec::new();
+        let mut out = Vec::new();
         for (k, name) in self.names.iter().enumerate() {
             let spec = &scene.sensors[k];
             let series = &self.series[k];
@@ -136,7 +148,7 @@ impl RunRecorder {
                         |a, b| if b.1 > a.1 { b } else { a },
                     );
             let mut fig = Figure::new(
-                &format!("{}: {} ({})", scene.name, name, sim.sensors()[k].label()),
+                &format!("{}: {} ({})", scene.name, name, sensors[k].label()),
                 "t (s)",
                 &format!("{name} ({})", self.units[k]),
             )
@@ -152,7 +164,7 @@ impl RunRecorder {
                 }
             }
             fig.save_png(&self.dir.join(format!("{name}.png")), 900, 560)?;
-            sensors.push(SensorSummary {
+            out.push(SensorSummary {
                 name: name.clone(),
                 unit: self.units[k],
                 samples: series.len(),
@@ -161,6 +173,18 @@ impl RunRecorder {
                 reference: comparison,
             });
         }
+        Ok(out)
+    }
+
+    /// Writes the plots and `summary.json`; returns the summary.
+    pub fn finish(
+        mut self,
+        sim: &Simulation,
+        wall_time: f64,
+        error: Option<String>,
+    ) -> std::io::Result<Summary> {
+        let sensors = self.finish_plots(sim.scene(), sim.sensors())?;
+        let scene = sim.scene();
         let ps = sim.particles();
         let s = &self.stats;
         let total = ps.len();
