@@ -11,10 +11,12 @@
 //!   step number (mod 2³²), which is how `replay` groups messages back into frames.
 //! * The resolved case is stored as MCAP metadata `isph_r.case` (key `case.toml`), with the
 //!   program version, so a recording says exactly what produced it.
-//! * Crash safety: the current chunk is finished and flushed to the file at least every
-//!   [`RecordOptions::flush_interval`] of wall time (and whenever it reaches
-//!   [`RecordOptions::chunk_size`]); a streaming reader recovers every finished chunk of a file
-//!   whose writer was killed, so at most the last interval is lost.
+//! * Crash safety: the recorder, not the writer, ends chunks, and only between frames: after a
+//!   frame, the current chunk is finished and flushed to the file once
+//!   [`RecordOptions::flush_interval`] of wall time has passed or it holds
+//!   [`RecordOptions::chunk_size`] bytes of messages. A streaming reader recovers every
+//!   finished chunk of a file whose writer was killed, so what is lost is at most the frames of
+//!   the last interval, and what is recovered is whole frames.
 
 mod read;
 
@@ -56,7 +58,8 @@ pub struct RecordOptions {
     /// Finish and flush the current chunk when this much wall time has passed since the last
     /// flush (checked after each step). Default 1 s.
     pub flush_interval: Duration,
-    /// Uncompressed chunk size at which the writer starts a new chunk, bytes. Default 4 MiB.
+    /// Finish the chunk after the frame that brings it to this many bytes of (uncompressed)
+    /// messages. Default 4 MiB.
     pub chunk_size: u64,
 }
 
@@ -99,6 +102,8 @@ pub struct McapRecorder {
     channels: [u16; 6],
     opts: RecordOptions,
     last_flush: Instant,
+    /// Message bytes in the current chunk.
+    chunk_bytes: u64,
     messages: u64,
 }
 
@@ -121,7 +126,7 @@ impl McapRecorder {
             .profile("ros2")
             .library(concat!("isph-r ", env!("CARGO_PKG_VERSION")))
             .compression(Some(Compression::Zstd))
-            .chunk_size(Some(opts.chunk_size))
+            .chunk_size(None) // chunks end only where `frame` decides: between frames
             .create(BufWriter::new(file))
             .map_err(mc)?;
         let schemas = [
@@ -167,6 +172,7 @@ impl McapRecorder {
                 ..opts
             },
             last_flush: Instant::now(),
+            chunk_bytes: 0,
             messages: 0,
         })
     }
@@ -210,12 +216,14 @@ impl McapRecorder {
                 source,
             })?;
         self.messages += 1;
+        self.chunk_bytes += bytes.len() as u64;
         Ok(())
     }
 
     /// Finishes the current chunk and flushes it to the file.
     pub fn flush(&mut self) -> Result<(), RecordError> {
         self.last_flush = Instant::now();
+        self.chunk_bytes = 0;
         self.w.flush().map_err(|source| RecordError::Mcap {
             path: self.path.clone(),
             source,
@@ -254,7 +262,9 @@ impl Sink for McapRecorder {
         if let Some(m) = &f.status {
             self.write(1, s, t, m)?;
         }
-        if self.last_flush.elapsed() >= self.opts.flush_interval {
+        if self.last_flush.elapsed() >= self.opts.flush_interval
+            || self.chunk_bytes >= self.opts.chunk_size
+        {
             self.flush()?;
         }
         Ok(())

@@ -21,7 +21,7 @@ pub enum ReadError {
         source: std::io::Error,
     },
     #[error(
-        "{path}: not a complete MCAP file ({source}); {messages} messages were readable before the damage{hint}"
+        "{path}: not a complete MCAP file ({source}){hint}; {messages} messages were readable before it"
     )]
     Damaged {
         path: PathBuf,
@@ -62,7 +62,36 @@ fn allowed_topics() -> String {
     TOPICS.map(|(t, _)| t).join(", ")
 }
 
-const HINT_CUT: &str = " (a recording whose writer was killed ends mid-chunk: every complete chunk before it is still readable by a streaming reader)";
+/// Chunk CRCs are checked, so a corrupt chunk is an error rather than wrong values.
+const CRC: mcap::read::Options = mcap::read::Options::ValidateChunkCrcs;
+
+/// What a reader error says about the file.
+fn hint(e: &mcap::McapError) -> &'static str {
+    use mcap::McapError as E;
+    match e {
+        E::UnexpectedEof
+        | E::UnexpectedEoc
+        | E::BadChunkLength { .. }
+        | E::RecordTooLarge { .. } => {
+            ": it is cut short, as when its writer was killed; the complete chunks before the cut \
+             can be read by a streaming reader"
+        }
+        E::BadMagic => ": it does not start with the MCAP magic bytes, so it is not an MCAP file",
+        E::BadChunkCrc { .. } | E::BadDataCrc { .. } | E::BadSummaryCrc { .. } => {
+            ": a checksum does not match, the file is corrupt"
+        }
+        _ => "",
+    }
+}
+
+fn damaged(path: &Path, source: mcap::McapError, messages: u64) -> ReadError {
+    ReadError::Damaged {
+        path: path.to_path_buf(),
+        hint: hint(&source),
+        source,
+        messages,
+    }
+}
 
 fn read_file(path: &Path) -> Result<Vec<u8>, ReadError> {
     std::fs::read(path).map_err(|source| ReadError::Io {
@@ -166,17 +195,13 @@ pub fn inspect(path: &Path) -> Result<InspectReport, ReadError> {
         chunks: 0,
         has_summary: false,
     };
-    let damaged = |source, messages| ReadError::Damaged {
-        path: path.to_path_buf(),
-        source,
-        messages,
-        hint: HINT_CUT,
-    };
+    let damaged = |source, messages| damaged(path, source, messages);
     // top level, without decompressing: header, chunks, metadata, summary
     let mut messages = 0;
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut channels: BTreeMap<u16, usize> = BTreeMap::new();
-    let records = mcap::read::ChunkFlattener::new(&buf).map_err(|e| damaged(e, 0))?;
+    let records = mcap::read::ChunkFlattener::new_with_options(&buf, CRC.into())
+        .map_err(|e| damaged(e, 0))?;
     let mut in_summary = false;
     for rec in records {
         match rec.map_err(|e| damaged(e, messages))? {
@@ -241,19 +266,14 @@ pub struct ReplayOptions {
 /// The resolved case stored in a recording.
 pub fn recorded_case(path: &Path, buf: &[u8]) -> Result<Scene, ReadError> {
     let mut text = None;
-    for rec in mcap::read::LinearReader::new(buf).map_err(|source| ReadError::Damaged {
-        path: path.to_path_buf(),
-        source,
-        messages: 0,
-        hint: HINT_CUT,
-    })? {
+    for rec in mcap::read::LinearReader::new(buf).map_err(|e| damaged(path, e, 0))? {
         match rec {
             Ok(Record::Metadata(m)) if m.name == CASE_METADATA => {
                 text = m.metadata.get("case.toml").cloned();
                 break;
             }
             Ok(_) => {}
-            Err(_) => break, // damage is reported by the message pass
+            Err(e) => return Err(damaged(path, e, 0)),
         }
     }
     let text = text.ok_or_else(|| ReadError::NoCase {
@@ -317,19 +337,10 @@ fn play(
     };
     let mut messages = 0;
     let mut frame: Option<(u32, Frame)> = None;
-    let stream = mcap::MessageStream::new(buf).map_err(|source| ReadError::Damaged {
-        path: path.to_path_buf(),
-        source,
-        messages,
-        hint: HINT_CUT,
-    })?;
+    let stream = mcap::MessageStream::new_with_options(buf, CRC.into())
+        .map_err(|source| damaged(path, source, messages))?;
     for m in stream {
-        let m = m.map_err(|source| ReadError::Damaged {
-            path: path.to_path_buf(),
-            source,
-            messages,
-            hint: HINT_CUT,
-        })?;
+        let m = m.map_err(|source| damaged(path, source, messages))?;
         messages += 1;
         let topic = m.channel.topic.as_str();
         if !opts.topics.is_empty() && !opts.topics.iter().any(|t| t == topic) {

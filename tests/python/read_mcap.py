@@ -33,7 +33,10 @@ with open(path, "rb") as f:
         out["metadata"] = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         out["profile"] = reader.get_header().profile
     try:
-        for schema, channel, message, decoded in reader.iter_decoded_messages():
+        # in file order: a time-ordered read of a stream would first read it to the end
+        for schema, channel, message, decoded in reader.iter_decoded_messages(
+            log_time_order=(mode != "stream")
+        ):
             out["messages"].append({
                 "topic": channel.topic,
                 "type": schema.name,
