@@ -263,7 +263,7 @@ const PRIMITIVES: &[&str] = &[
 ];
 
 /// Parses the fields of a `.msg` text of package `pkg`: comments, blank lines and constants
-/// (`uint8 FLOAT32 = 7`) are skipped; a message type without a package is resolved to `pkg`.
+/// (`uint8 FLOAT32 = 7`) are skipped, a default value after the name is ignored; a message type without a package is resolved to `pkg`.
 pub fn parse_fields(text: &str, pkg: &str) -> Vec<MsgField> {
     text.lines()
         .filter_map(|line| {
@@ -271,8 +271,8 @@ pub fn parse_fields(text: &str, pkg: &str) -> Vec<MsgField> {
             let mut parts = line.split_whitespace();
             let ty = parts.next()?;
             let name = parts.next()?;
-            if line.contains('=') {
-                return None; // a constant (or a default value, which ROS 2 also allows)
+            if line[ty.len()..].contains('=') {
+                return None; // a constant: `uint8 FLOAT64 = 8`
             }
             let base = ty.split('[').next().unwrap_or(ty);
             let ty = if PRIMITIVES.contains(&base) || base.contains('/') {

@@ -340,7 +340,17 @@ fn play(
     let stream = mcap::MessageStream::new_with_options(buf, CRC.into())
         .map_err(|source| damaged(path, source, messages))?;
     for m in stream {
-        let m = m.map_err(|source| damaged(path, source, messages))?;
+        let m = match m {
+            Ok(m) => m,
+            Err(source) => {
+                // the damage ends the stream: a frame whose status (its last message) came
+                // through is whole, and is played
+                if let Some((_, f)) = frame.take().filter(|(_, f)| f.status.is_some()) {
+                    emit(&f)?;
+                }
+                return Err(damaged(path, source, messages));
+            }
+        };
         messages += 1;
         let topic = m.channel.topic.as_str();
         if !opts.topics.is_empty() && !opts.topics.iter().any(|t| t == topic) {

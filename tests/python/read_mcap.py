@@ -30,6 +30,16 @@ with open(path, "rb") as f:
                     s.channels[c].topic: n for c, n in s.statistics.channel_message_counts.items()
                 },
             }
+        if s is not None:
+            out["channels"] = {
+                c.topic: {
+                    "message_encoding": c.message_encoding,
+                    "schema": s.schemas[c.schema_id].name,
+                    "schema_encoding": s.schemas[c.schema_id].encoding,
+                }
+                for c in s.channels.values()
+            }
+            out["compression"] = sorted({ci.compression for ci in s.chunk_indexes})
         out["metadata"] = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         out["profile"] = reader.get_header().profile
     try:
