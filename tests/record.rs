@@ -102,7 +102,7 @@ fn solver_frames(
     let mut clouds = Vec::new();
     while sim.time() < end - 1e-12 {
         let r = sim.step_towards(end).unwrap();
-        let mut f = Frame::from_step(&sim, &r, (r.step - 1) % every == 0, 0);
+        let mut f = Frame::from_step(&sim, &r, (r.step - 1).is_multiple_of(every), 0);
         if let Some(pc) = &mut f.particles {
             // the expected cloud straight from the particle arrays, not from the builder
             let ps = sim.particles();

@@ -87,9 +87,23 @@ pub fn particle_cloud(ps: &Particles, t: f64) -> PointCloud2 {
     }
 }
 
-/// The columns of a cloud written by [`particle_cloud`]: `[x, z, vx, vz, pressure]` per point,
-/// kind and free-surface flag. Checks the layout first.
-pub fn point_cloud_columns(pc: &PointCloud2) -> Result<(Vec<[f64; 5]>, Vec<u8>, Vec<u8>), String> {
+/// The particles of a cloud written by [`particle_cloud`], back in the tank's 2D plane.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CloudColumns {
+    /// Position (x, z), m.
+    pub pos: Vec<[f64; 2]>,
+    /// Velocity (vx, vz), m/s.
+    pub vel: Vec<[f64; 2]>,
+    /// Pressure, Pa.
+    pub p: Vec<f64>,
+    /// 0 fluid, 1 wall, 2 dummy.
+    pub kind: Vec<u8>,
+    pub free_surface: Vec<u8>,
+}
+
+/// Unpacks a cloud written by [`particle_cloud`] (for sinks fed by `replay`); checks the
+/// layout first.
+pub fn point_cloud_columns(pc: &PointCloud2) -> Result<CloudColumns, String> {
     let expected: Vec<(&str, u32, u8)> = POINT_FIELDS.to_vec();
     let got: Vec<(&str, u32, u8)> = pc
         .fields
@@ -111,15 +125,15 @@ pub fn point_cloud_columns(pc: &PointCloud2) -> Result<(Vec<[f64; 5]>, Vec<u8>, 
         ));
     }
     let f = |d: &[u8], k: usize| f64::from_le_bytes(d[8 * k..8 * k + 8].try_into().unwrap());
-    let mut v = Vec::with_capacity(n);
-    let mut kind = Vec::with_capacity(n);
-    let mut fs = Vec::with_capacity(n);
+    let mut c = CloudColumns::default();
     for d in pc.data.chunks_exact(POINT_STEP as usize) {
-        v.push([f(d, 0), f(d, 2), f(d, 3), f(d, 4), f(d, 5)]);
-        kind.push(d[48]);
-        fs.push(d[49]);
+        c.pos.push([f(d, 0), f(d, 2)]);
+        c.vel.push([f(d, 3), f(d, 4)]);
+        c.p.push(f(d, 5));
+        c.kind.push(d[48]);
+        c.free_surface.push(d[49]);
     }
-    Ok((v, kind, fs))
+    Ok(c)
 }
 
 pub fn clock(t: f64) -> Clock {
@@ -210,4 +224,38 @@ pub fn piston(sim: &Simulation) -> Option<PistonCommand> {
         velocity: s.u,
         acceleration: vec![s.a],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::Kind;
+
+    #[test]
+    fn a_cloud_unpacks_to_the_particles_it_was_made_of() {
+        let mut ps = Particles::default();
+        ps.push(Kind::Fluid, [0.5, 0.25], 1e-4, [0.0; 2], 0);
+        ps.push(Kind::Dummy, [-0.01, -0.02], 1e-4, [0.0, -1.0], 0);
+        ps.vel[0] = [0.1, -0.2];
+        ps.p[0] = 981.0;
+        ps.free_surface[0] = true;
+        let pc = particle_cloud(&ps, 0.5);
+        assert_eq!((pc.width, pc.row_step), (2, 2 * POINT_STEP));
+        let c = point_cloud_columns(&pc).unwrap();
+        assert_eq!(c.pos, ps.pos);
+        assert_eq!(c.vel, ps.vel);
+        assert_eq!(c.p, ps.p);
+        assert_eq!(c.kind, [0, 2]);
+        assert_eq!(c.free_surface, [1, 0]);
+        let mut bad = pc.clone();
+        bad.data.pop();
+        assert!(
+            point_cloud_columns(&bad)
+                .unwrap_err()
+                .contains("data bytes")
+        );
+        bad = pc;
+        bad.fields.swap(0, 1);
+        assert!(point_cloud_columns(&bad).unwrap_err().contains("layout"));
+    }
 }

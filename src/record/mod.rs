@@ -20,7 +20,9 @@
 
 mod read;
 
-pub use read::{InspectReport, ReadError, ReplayOptions, inspect, replay};
+pub use read::{
+    InspectReport, ReadError, ReplayOptions, TopicInfo, inspect, recorded_case, replay,
+};
 
 use crate::case::{self, Scene};
 use crate::msgs::{

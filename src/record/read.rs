@@ -213,8 +213,8 @@ pub fn inspect(path: &Path) -> Result<InspectReport, ReadError> {
                 schemas.insert(header.id, header.name);
             }
             Record::Channel(c) => {
-                if !channels.contains_key(&c.id) {
-                    channels.insert(c.id, r.topics.len());
+                if let std::collections::btree_map::Entry::Vacant(e) = channels.entry(c.id) {
+                    e.insert(r.topics.len());
                     r.topics.push(TopicInfo {
                         topic: c.topic,
                         ty: schemas.get(&c.schema_id).cloned().unwrap_or_default(),
@@ -235,10 +235,8 @@ pub fn inspect(path: &Path) -> Result<InspectReport, ReadError> {
                 }
             }
             Record::ChunkIndex(_) => {}
-            Record::Metadata(m) => {
-                if !in_summary {
-                    r.metadata.insert(m.name, m.metadata);
-                }
+            Record::Metadata(m) if !in_summary => {
+                r.metadata.insert(m.name, m.metadata);
             }
             Record::DataEnd(_) => in_summary = true,
             Record::Statistics(_) => r.has_summary = true,
@@ -335,11 +333,10 @@ fn play(
         *frames += 1;
         Ok(())
     };
-    let mut messages = 0;
     let mut frame: Option<(u32, Frame)> = None;
     let stream = mcap::MessageStream::new_with_options(buf, CRC.into())
-        .map_err(|source| damaged(path, source, messages))?;
-    for m in stream {
+        .map_err(|source| damaged(path, source, 0))?;
+    for (read, m) in stream.enumerate() {
         let m = match m {
             Ok(m) => m,
             Err(source) => {
@@ -348,10 +345,9 @@ fn play(
                 if let Some((_, f)) = frame.take().filter(|(_, f)| f.status.is_some()) {
                     emit(&f)?;
                 }
-                return Err(damaged(path, source, messages));
+                return Err(damaged(path, source, read as u64));
             }
         };
-        messages += 1;
         let topic = m.channel.topic.as_str();
         if !opts.topics.is_empty() && !opts.topics.iter().any(|t| t == topic) {
             continue;
