@@ -8,7 +8,9 @@
 
 use isph_r::Simulation;
 use isph_r::case;
-use isph_r::sink::Frame;
+use isph_r::record::{McapRecorder, RecordOptions};
+use isph_r::sink::{Frame, Sink};
+use isph_r::wavemaker::PistonMotion;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -88,21 +90,30 @@ fn record(name: &str, case: &str, overrides: &[&str], every: u64) -> (PathBuf, P
     (out, file)
 }
 
-/// The frames the solver produces for the case, stepped here in-process as `run` does, and
-/// each recorded cloud's columns taken straight from the particle arrays.
+/// Steps the case in-process, recording to `file` as `run --record` does; returns the frames
+/// recorded and each recorded cloud's columns taken straight from the particle arrays. (Runs
+/// are not bit-reproducible, so the solver's values are compared with a recording of this
+/// very solver.)
 fn solver_frames(
     case: &str,
     overrides: &[&str],
     every: u64,
+    file: &Path,
 ) -> (Vec<Frame>, Vec<Value>, Simulation) {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let mut sim = Simulation::new(case::load(Path::new(case), &o).unwrap());
+    let opts = RecordOptions {
+        particles_every: every,
+        ..RecordOptions::default()
+    };
+    let mut rec = McapRecorder::create(file, sim.scene(), opts).unwrap();
     let end = sim.scene().time.end;
     let mut frames = Vec::new();
     let mut clouds = Vec::new();
     while sim.time() < end - 1e-12 {
         let r = sim.step_towards(end).unwrap();
-        let mut f = Frame::from_step(&sim, &r, (r.step - 1).is_multiple_of(every), 0);
+        let mut f = Frame::from_step(&sim, &r, rec.wants_particles(r.step), 0);
+        rec.frame(&f).unwrap();
         if let Some(pc) = &mut f.particles {
             // the expected cloud straight from the particle arrays, not from the builder
             let ps = sim.particles();
@@ -121,6 +132,7 @@ fn solver_frames(
         }
         frames.push(f);
     }
+    rec.close().unwrap();
     (frames, clouds, sim)
 }
 
@@ -206,6 +218,10 @@ fn same(got: &Value, want: &Value, at: &str) {
     }
 }
 
+fn r_case(out: &Path) -> String {
+    std::fs::read_to_string(out.join("case.resolved.toml")).unwrap()
+}
+
 fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<Option<f64>>>) {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
@@ -248,13 +264,10 @@ fn third_party_readers_decode_every_message_to_what_the_solver_produced() {
         ),
     ];
     for (name, case, overrides, every) in runs {
-        let (out, file) = record(name, case, overrides, every);
-        let (frames, clouds, sim) = solver_frames(case, overrides, every);
+        // in-process: every decoded value equals the solver's
+        let file = scratch(&format!("{name}_lib")).join("lib.mcap");
+        let (frames, clouds, sim) = solver_frames(case, overrides, every, &file);
         let expected = expected_by_topic(&frames, clouds);
-        let summary: Value =
-            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
-        assert_eq!(summary["steps"].as_u64().unwrap(), frames.len() as u64);
-
         let m = read_with("read_mcap.py", &file, &[]);
         assert_eq!(m["profile"], "ros2", "{name}");
         assert_eq!(m["compression"], serde_json::json!(["zstd"]), "{name}");
@@ -292,7 +305,30 @@ fn third_party_readers_decode_every_message_to_what_the_solver_produced() {
             }
         }
 
-        // the same run's own outputs: the readings in sensors.csv, the particle count
+        let _ = std::fs::remove_dir_all(file.parent().unwrap());
+
+        // `run --record`: the decoded readings are the run's own sensors.csv, the counts its
+        // summary.json
+        let (out, file) = record(name, case, overrides, every);
+        let summary: Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        let m = read_with("read_mcap.py", &file, &[]);
+        let r = read_with("read_rosbags.py", &file, &[]);
+        assert_eq!(m["metadata"]["isph_r.case"]["case.toml"], r_case(&out));
+        let steps = summary["steps"].as_u64().unwrap();
+        for doc in [&m, &r] {
+            let n = |topic: &str| {
+                doc["messages"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter(|x| x["topic"] == topic)
+                    .count() as u64
+            };
+            assert_eq!(n("/isph/status"), steps, "{name}");
+            assert_eq!(n("/clock"), steps, "{name}");
+            assert_eq!(n("/isph/particles"), steps.div_ceil(every), "{name}");
+        }
         let (head, rows) = csv_rows(&out.join("sensors.csv"));
         let names: Vec<String> = head[1..].to_vec();
         let msgs = m["messages"].as_array().unwrap();
@@ -333,16 +369,29 @@ fn third_party_readers_decode_every_message_to_what_the_solver_produced() {
         for x in msgs.iter().filter(|x| x["topic"] == "/isph/particles") {
             assert_eq!(x["msg"]["width"].as_u64().unwrap(), count, "{name}");
         }
-        // the piston follows the case's Goring law: the solver's own state at each step time
+        // the piston made the case's Goring motion (H = 0.05 m, d = 0.25 m) at each step
         if name == "flume" {
+            let goring = isph_r::wavemaker::Goring1978::new(0.05, 0.25, 9.81).unwrap();
             let p: Vec<&Value> = msgs
                 .iter()
                 .filter(|x| x["topic"] == "/wavemaker/piston")
                 .collect();
-            assert_eq!(p.len(), frames.len());
-            let last = p.last().unwrap();
-            assert!(last["msg"]["position"].as_f64().unwrap() > 0.0);
-            assert_eq!(last["msg"]["acceleration"].as_array().unwrap().len(), 1);
+            assert_eq!(p.len() as u64, steps);
+            for x in p {
+                let t = x["msg"]["stamp"]["sec"].as_f64().unwrap()
+                    + x["msg"]["stamp"]["nanosec"].as_f64().unwrap() * 1e-9;
+                let s = goring.state(t);
+                let x = &x["msg"];
+                assert!(
+                    (x["position"].as_f64().unwrap() - s.x).abs() < 1e-9,
+                    "t = {t}"
+                );
+                assert!(
+                    (x["velocity"].as_f64().unwrap() - s.u).abs() < 1e-6,
+                    "t = {t}"
+                );
+                assert_eq!(x["acceleration"].as_array().unwrap().len(), 1);
+            }
         }
         let _ = std::fs::remove_dir_all(out.parent().unwrap());
     }
