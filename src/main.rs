@@ -189,12 +189,11 @@ fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -
 fn stop_on_signals() -> Arc<AtomicUsize> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let flag = Arc::new(AtomicUsize::new(0));
+    let armed = Arc::new(std::sync::atomic::AtomicBool::new(false));
     for sig in [SIGINT, SIGTERM] {
-        // a second signal while the first is being handled ends the process at once
-        let _ = signal_hook::flag::register_conditional_default(
-            sig,
-            Arc::new(std::sync::atomic::AtomicBool::new(false)),
-        );
+        // the first signal arms this, and a second one then ends the process at once
+        let _ = signal_hook::flag::register_conditional_default(sig, Arc::clone(&armed));
+        let _ = signal_hook::flag::register(sig, Arc::clone(&armed));
         let _ = signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize);
     }
     flag
@@ -207,6 +206,8 @@ fn run(
     quiet: bool,
     record: Option<(PathBuf, RecordOptions)>,
 ) -> ExitCode {
+    // from the start, so that a signal during the set-up also ends the run cleanly
+    let signal = stop_on_signals();
     let scene = match case::load(&case_path, &set) {
         Ok(s) => s,
         Err(e) => {
@@ -246,7 +247,6 @@ fn run(
         },
         None => None,
     };
-    let signal = stop_on_signals();
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
