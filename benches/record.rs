@@ -2,7 +2,8 @@
 //! recorded every step, and every 10th step (sensors, status, piston and clock every step).
 //!
 //! `cargo bench --bench record [-- CASE STEPS]` (default: cases/solitary_flume.toml, 200
-//! steps). Prints, per setting, the wall time per step, the part of it spent building and
+//! steps). Under `cargo test --all-targets` (no `--bench` argument) it only smoke-runs 3
+//! coarse steps, so CI stays cheap. Prints, per setting, the wall time per step, the part of it spent building and
 //! writing the messages (timed directly, so it does not depend on the solver's run-to-run
 //! noise) and that part as a share of the same run's solver time, the file size and the bytes
 //! per step.
@@ -23,8 +24,19 @@ fn main() {
         .first()
         .cloned()
         .unwrap_or("cases/solitary_flume.toml".into());
-    let steps: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(200);
-    let scene = case::load(Path::new(&case_path), &[]).unwrap();
+    let bench = std::env::args().any(|a| a == "--bench");
+    let steps: u64 = match args.get(1).and_then(|s| s.parse().ok()) {
+        Some(n) => n,
+        None if bench => 200,
+        None => 3,
+    };
+    let overrides: Vec<String> = if bench {
+        Vec::new()
+    } else {
+        println!("smoke run (cargo bench --bench record measures)");
+        vec!["particles.spacing=0.025".into()]
+    };
+    let scene = case::load(Path::new(&case_path), &overrides).unwrap();
     let n = Simulation::new(scene.clone()).particles().len();
     println!("{case_path}: {n} particles, {steps} steps per setting");
     println!(

@@ -397,8 +397,9 @@ fn third_party_readers_decode_every_message_to_what_the_solver_produced() {
     }
 }
 
-/// A run long enough to be interrupted: the full solitary-wave flume, coarse.
-const LONG: &[&str] = &["particles.spacing=0.025", "output.snapshots=[]"];
+/// A run long enough to be interrupted: the solitary-wave flume at its own resolution (9690
+/// particles, ~350 steps: half a minute or more on a 2-core machine).
+const LONG: &[&str] = &["output.snapshots=[]"];
 
 fn start_long(dir: &Path) -> (std::process::Child, PathBuf) {
     let file = dir.join("run.mcap");
