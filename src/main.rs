@@ -1,4 +1,5 @@
-//! The `isph-r` command line: run a case, check a case, package a case as an FMU.
+//! The `isph-r` command line: run a case (optionally recording it to MCAP), check a case,
+//! inspect and replay a recording, package a case as an FMU.
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -6,8 +7,12 @@ use isph_r::Simulation;
 use isph_r::case;
 use isph_r::output::RunRecorder;
 use isph_r::particles::Kind;
+use isph_r::record::{self, McapRecorder, RecordOptions, ReplayOptions};
+use isph_r::sink::{CsvPlots, Frame, Sink};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 #[derive(Parser)]
@@ -36,6 +41,35 @@ enum Command {
         /// No progress bar (a line every 10 % instead).
         #[arg(long)]
         quiet: bool,
+        /// Also record every topic to this MCAP file (rosbag2 MCAP profile, CDR, zstd).
+        #[arg(long, value_name = "FILE.mcap")]
+        record: Option<PathBuf>,
+        /// Record the particle cloud every N steps (sensors and status go out every step).
+        #[arg(long, value_name = "N", default_value_t = 1,
+              value_parser = clap::value_parser!(u64).range(1..))]
+        record_particles_every: u64,
+    },
+    /// Show a recording's topics, types, message counts, time range and case metadata.
+    Inspect {
+        /// The recording, e.g. out.mcap.
+        file: PathBuf,
+    },
+    /// Play a recording back through the CSV and plots outputs (sensors.csv, PNG plots).
+    Replay {
+        /// The recording, e.g. out.mcap.
+        file: PathBuf,
+        /// Output directory [default: runs/<case name>-replay].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Simulated seconds per wall second (0: as fast as possible).
+        #[arg(long, default_value_t = 1.0, value_parser = parse_rate)]
+        rate: f64,
+        /// As fast as possible (the same as --rate 0).
+        #[arg(long)]
+        fast: bool,
+        /// Only these topics, comma-separated (default: all).
+        #[arg(long, value_delimiter = ',', value_name = "TOPIC,...")]
+        topics: Vec<String>,
     },
     /// Validate a case without running it; print the resolved case and the step's stages.
     Check {
@@ -93,7 +127,40 @@ fn main() -> ExitCode {
             out,
             set,
             quiet,
-        } => run(case, out, set, quiet),
+            record,
+            record_particles_every,
+        } => run(
+            case,
+            out,
+            set,
+            quiet,
+            record.map(|p| {
+                (
+                    p,
+                    RecordOptions {
+                        particles_every: record_particles_every,
+                        ..RecordOptions::default()
+                    },
+                )
+            }),
+        ),
+        Command::Inspect { file } => match record::inspect(&file) {
+            Ok(r) => {
+                println!("{}: {r}", file.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(1)
+            }
+        },
+        Command::Replay {
+            file,
+            out,
+            rate,
+            fast,
+            topics,
+        } => replay(file, out, if fast { 0.0 } else { rate }, topics),
         Command::Fmu {
             case,
             output,
@@ -101,6 +168,253 @@ fn main() -> ExitCode {
             set,
             library,
         } => fmu(case, output, &fmi, set, library),
+    }
+}
+
+fn parse_rate(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(r) if r.is_finite() && r >= 0.0 => Ok(r),
+        _ => Err(format!(
+            "{s}: must be a number ≥ 0 (simulated seconds per wall second; 0 = as fast as possible)"
+        )),
+    }
+}
+
+fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -> ExitCode {
+    let mut dir = None;
+    let opts = ReplayOptions { rate, topics };
+    let result = record::replay(&file, &opts, |scene| {
+        let d = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-replay", scene.name)));
+        eprintln!(
+            "replaying {} ({}) → {}",
+            file.display(),
+            scene.name,
+            d.display()
+        );
+        let sink = CsvPlots::create(&d, scene).map_err(|e| format!("{}: {e}", d.display()))?;
+        dir = Some(d);
+        Ok(vec![Box::new(sink) as Box<dyn Sink>])
+    });
+    match result {
+        Ok(n) => {
+            eprintln!(
+                "replayed {n} frames; wrote {}",
+                dir.unwrap_or_default().display()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// SIGINT and SIGTERM set this to the signal's number; the run loop stops at the next step.
+fn stop_on_signals() -> Arc<AtomicUsize> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let flag = Arc::new(AtomicUsize::new(0));
+    let armed = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        // the first signal arms this, and a second one then ends the process at once
+        let _ = signal_hook::flag::register_conditional_default(sig, Arc::clone(&armed));
+        let _ = signal_hook::flag::register(sig, Arc::clone(&armed));
+        let _ = signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize);
+    }
+    flag
+}
+
+fn run(
+    case_path: PathBuf,
+    out: Option<PathBuf>,
+    set: Vec<String>,
+    quiet: bool,
+    record: Option<(PathBuf, RecordOptions)>,
+) -> ExitCode {
+    // from the start, so that a signal during the set-up also ends the run cleanly
+    let signal = stop_on_signals();
+    let scene = match case::load(&case_path, &set) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
+    let end = scene.time.end;
+    let mut snapshots: Vec<f64> = scene.output.snapshots.clone();
+    snapshots.sort_by(f64::total_cmp);
+    let mut sim = Simulation::new(scene);
+    let ps = sim.particles();
+    eprintln!(
+        "{}: {} fluid + {} wall + {} dummy particles, Δx = {} m, to t = {end} s → {}",
+        sim.scene().name,
+        ps.count(Kind::Fluid),
+        ps.count(Kind::Wall),
+        ps.count(Kind::Dummy),
+        ps.dx,
+        dir.display()
+    );
+    let mut rec = match RunRecorder::create(&dir, &sim) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("cannot write to {}: {e}", dir.display());
+            return ExitCode::from(1);
+        }
+    };
+    let mut mcap = match &record {
+        Some((path, opts)) => match McapRecorder::create(path, sim.scene(), *opts) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                eprintln!("cannot record: {e}");
+                return ExitCode::from(1);
+            }
+        },
+        None => None,
+    };
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(1000)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} t = {msg} [{elapsed_precise} < {eta_precise}]")
+            .unwrap(),
+    );
+    let start = Instant::now();
+    let mut io_error = None;
+    let mut last_decile = 0;
+    let mut result = Ok(());
+    let mut record_error = None;
+    let mut interrupted = None;
+    'targets: for target in snapshots.iter().copied().chain(std::iter::once(end)) {
+        while sim.time() < target - 1e-12 {
+            let sig = signal.load(Ordering::Relaxed);
+            if sig != 0 {
+                interrupted = Some(sig);
+                break 'targets;
+            }
+            let r = match sim.step_towards(target) {
+                Ok(r) => r,
+                Err(e) => {
+                    result = Err(e);
+                    break 'targets;
+                }
+            };
+            if let Err(e) = rec.record(&r) {
+                io_error.get_or_insert(e);
+            }
+            if let Some(m) = mcap.as_mut().filter(|_| record_error.is_none()) {
+                let f = Frame::from_step(&sim, &r, m.wants_particles(r.step), 0);
+                if let Err(e) = m.frame(&f) {
+                    eprintln!("error recording: {e}; recording stops here");
+                    record_error = Some(e);
+                }
+            }
+            let frac = sim.time() / end;
+            bar.set_position((frac * 1000.0) as u64);
+            let sps = sim.steps() as f64 / start.elapsed().as_secs_f64();
+            bar.set_message(format!(
+                "{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s",
+                sim.time(),
+                r.step,
+                r.dt,
+                r.solver_iterations
+            ));
+            if quiet && (frac * 10.0) as u32 > last_decile {
+                last_decile = (frac * 10.0) as u32;
+                eprintln!(
+                    "  t = {:.4} s ({:.0} %), step {}, {sps:.1} steps/s",
+                    sim.time(),
+                    frac * 100.0,
+                    r.step
+                );
+            }
+        }
+        if (target < end || snapshots.contains(&end))
+            && let Err(e) = rec.snapshot(&sim)
+        {
+            eprintln!("warning: snapshot at t = {target}: {e}");
+        }
+    }
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    if let Some(sig) = interrupted {
+        let name = if sig == signal_hook::consts::SIGINT as usize {
+            "SIGINT"
+        } else {
+            "SIGTERM"
+        };
+        eprintln!(
+            "interrupted by {name} at t = {:.6} s (step {}); finishing the outputs",
+            sim.time(),
+            sim.steps()
+        );
+    }
+    if let Some((path, _)) = &record
+        && let Some(m) = mcap.take()
+    {
+        match m.close() {
+            Ok(n) => eprintln!("recorded {n} messages to {}", path.display()),
+            Err(e) => eprintln!("error finishing the recording: {e}"),
+        }
+    }
+    let error = result
+        .as_ref()
+        .err()
+        .map(|e| e.to_string())
+        .or(interrupted.map(|s| format!("interrupted by signal {s}")));
+    if let Err(e) = &result {
+        eprintln!("error: {e}");
+        let path = rec.dir().join("last_good_state.png");
+        let _ = isph_r::output::draw_snapshot(
+            sim.particles(),
+            sim.scene(),
+            &format!("last good state, t = {:.5} s", sim.time()),
+            &path,
+        );
+        let _ = isph_r::output::write_particles_csv(
+            sim.particles(),
+            &rec.dir().join("last_good_state.csv"),
+        );
+        eprintln!(
+            "the last good state (t = {:.6} s) is in {}",
+            sim.time(),
+            rec.dir().join("last_good_state.csv").display()
+        );
+    }
+    if let Some(e) = io_error {
+        eprintln!("error writing sensors.csv: {e}");
+    }
+    match rec.finish(&sim, wall, error) {
+        Ok(s) => {
+            eprintln!(
+                "{} steps to t = {:.4} s in {:.1} s ({:.0} particle-steps/s); solver iterations mean {:.1}, max {}",
+                s.steps,
+                s.simulated_time,
+                s.wall_time,
+                s.particle_steps_per_second,
+                s.solver.mean_iterations,
+                s.solver.max_iterations
+            );
+            for ss in &s.sensors {
+                if let Some(c) = ss.reference.filter(|c| c.points > 0) {
+                    eprintln!(
+                        "  {}: max |error| against reference {:.4} {} over {} points",
+                        ss.name, c.max_abs_error, ss.unit, c.points
+                    );
+                }
+            }
+            eprintln!("wrote {}", dir.display());
+        }
+        Err(e) => eprintln!("error writing results: {e}"),
+    }
+    if let Some(sig) = interrupted {
+        ExitCode::from(128 + sig as u8)
+    } else if result.is_err() || record_error.is_some() {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
     }
 }
 
@@ -157,137 +471,5 @@ fn fmu(
             eprintln!("error: {e}");
             ExitCode::from(1)
         }
-    }
-}
-
-fn run(case_path: PathBuf, out: Option<PathBuf>, set: Vec<String>, quiet: bool) -> ExitCode {
-    let scene = match case::load(&case_path, &set) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(2);
-        }
-    };
-    let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
-    let end = scene.time.end;
-    let mut snapshots: Vec<f64> = scene.output.snapshots.clone();
-    snapshots.sort_by(f64::total_cmp);
-    let mut sim = Simulation::new(scene);
-    let ps = sim.particles();
-    eprintln!(
-        "{}: {} fluid + {} wall + {} dummy particles, Δx = {} m, to t = {end} s → {}",
-        sim.scene().name,
-        ps.count(Kind::Fluid),
-        ps.count(Kind::Wall),
-        ps.count(Kind::Dummy),
-        ps.dx,
-        dir.display()
-    );
-    let mut rec = match RunRecorder::create(&dir, &sim) {
-        Ok(r) => r,
-        Err(e) => {
-            eprintln!("cannot write to {}: {e}", dir.display());
-            return ExitCode::from(1);
-        }
-    };
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(1000)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} t = {msg} [{elapsed_precise} < {eta_precise}]")
-            .unwrap(),
-    );
-    let start = Instant::now();
-    let mut io_error = None;
-    let mut last_decile = 0;
-    let mut result = Ok(());
-    for target in snapshots.iter().copied().chain(std::iter::once(end)) {
-        result = sim.run_until(target, |sim, r| {
-            if let Err(e) = rec.record(r) {
-                io_error.get_or_insert(e);
-            }
-            let frac = sim.time() / end;
-            bar.set_position((frac * 1000.0) as u64);
-            let sps = sim.steps() as f64 / start.elapsed().as_secs_f64();
-            bar.set_message(format!(
-                "{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s",
-                sim.time(),
-                r.step,
-                r.dt,
-                r.solver_iterations
-            ));
-            if quiet && (frac * 10.0) as u32 > last_decile {
-                last_decile = (frac * 10.0) as u32;
-                eprintln!(
-                    "  t = {:.4} s ({:.0} %), step {}, {sps:.1} steps/s",
-                    sim.time(),
-                    frac * 100.0,
-                    r.step
-                );
-            }
-        });
-        if result.is_err() {
-            break;
-        }
-        if (target < end || snapshots.contains(&end))
-            && let Err(e) = rec.snapshot(&sim)
-        {
-            eprintln!("warning: snapshot at t = {target}: {e}");
-        }
-    }
-    bar.finish_and_clear();
-    let wall = start.elapsed().as_secs_f64();
-    let error = result.as_ref().err().map(|e| e.to_string());
-    if let Err(e) = &result {
-        eprintln!("error: {e}");
-        let path = rec.dir().join("last_good_state.png");
-        let _ = isph_r::output::draw_snapshot(
-            sim.particles(),
-            sim.scene(),
-            &format!("last good state, t = {:.5} s", sim.time()),
-            &path,
-        );
-        let _ = isph_r::output::write_particles_csv(
-            sim.particles(),
-            &rec.dir().join("last_good_state.csv"),
-        );
-        eprintln!(
-            "the last good state (t = {:.6} s) is in {}",
-            sim.time(),
-            rec.dir().join("last_good_state.csv").display()
-        );
-    }
-    if let Some(e) = io_error {
-        eprintln!("error writing sensors.csv: {e}");
-    }
-    match rec.finish(&sim, wall, error) {
-        Ok(s) => {
-            eprintln!(
-                "{} steps to t = {:.4} s in {:.1} s ({:.0} particle-steps/s); solver iterations mean {:.1}, max {}",
-                s.steps,
-                s.simulated_time,
-                s.wall_time,
-                s.particle_steps_per_second,
-                s.solver.mean_iterations,
-                s.solver.max_iterations
-            );
-            for ss in &s.sensors {
-                if let Some(c) = ss.reference.filter(|c| c.points > 0) {
-                    eprintln!(
-                        "  {}: max |error| against reference {:.4} {} over {} points",
-                        ss.name, c.max_abs_error, ss.unit, c.points
-                    );
-                }
-            }
-            eprintln!("wrote {}", dir.display());
-        }
-        Err(e) => eprintln!("error writing results: {e}"),
-    }
-    if result.is_err() {
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
     }
 }
