@@ -183,7 +183,8 @@ fn five_condition(
         };
         if in_b {
             num_b += 1;
-            wall_in_b |= ps.kind[j] != Kind::Fluid;
+            let n = ps.normal[j];
+            wall_in_b |= ps.kind[j] != Kind::Fluid && (n[0] * n[1]).abs() > 1e-9;
         }
         // slab (MLPG_R)
         let along = dot(nrm, d);
@@ -191,9 +192,11 @@ fn five_condition(
             num_c += 1;
         }
     }
-    // A particle that faces a wall is against the wall, not on the surface: a wall that is not
-    // a straight lattice line (a slope) leaves its neighbours sparse and off-centre, which
-    // (b) and (e) alone would take for a surface.
+    // A particle that faces a slanted wall (a slope other than 90°) is against the wall, not
+    // on the surface: where the slope's layers meet the water's lattice its neighbourhood is
+    // sparse and off-centre, which (b) and (e) alone take for a surface (still water against a
+    // 30° slope then blew up within 1 s). Walls on the lattice do not need the rule and are
+    // left to the five conditions as they were.
     if wall_in_b {
         return false;
     }
