@@ -5,7 +5,7 @@
 //! The physics core ([`solver`], [`particles`], [`kernel`], [`neighbors`], [`geometry`],
 //! [`sensors`]) does no I/O; the front ends and outputs sit at the edge: every output is a
 //! [`sink::Sink`] fed one [`sink::Frame`] per step ([`output`], [`record`]), and [`msgs`] holds
-//! the ROS 2 messages they carry.
+//! the ROS 2 messages they carry; [`shm`] publishes frames over iceoryx2 shared memory.
 
 pub mod case;
 pub mod geometry;
@@ -17,6 +17,7 @@ pub mod particles;
 pub mod plot;
 pub mod record;
 pub mod sensors;
+pub mod shm;
 pub mod simulation;
 pub mod sink;
 pub mod solver;

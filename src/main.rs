@@ -1,5 +1,5 @@
-//! The `isph-r` command line: run a case (optionally recording it to MCAP), check a case,
-//! inspect and replay a recording.
+//! The `isph-r` command line: run a case (optionally recording it to MCAP and publishing it
+//! over shared memory), check a case, inspect and replay a recording.
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -8,6 +8,7 @@ use isph_r::case;
 use isph_r::output::RunRecorder;
 use isph_r::particles::Kind;
 use isph_r::record::{self, McapRecorder, RecordOptions, ReplayOptions};
+use isph_r::shm::{ServiceNames, ShmOptions, ShmPublisher};
 use isph_r::sink::{CsvPlots, Frame, Sink};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -24,6 +25,38 @@ use std::time::Instant;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+}
+
+/// Publishing frames over iceoryx2 shared memory (`run`, `replay`).
+#[derive(clap::Args, Clone)]
+struct ShmArgs {
+    /// Publish every frame over iceoryx2 shared memory: services <PREFIX>particles,
+    /// <PREFIX>sensors and <PREFIX>events (see README, "Shared memory").
+    #[arg(long)]
+    shm: bool,
+    /// Prefix of the shared-memory service names; two tanks on one machine need two prefixes.
+    #[arg(long, value_name = "PREFIX", default_value = isph_r::shm::DEFAULT_PREFIX, requires = "shm")]
+    shm_prefix: String,
+    /// Queue length of each shared-memory consumer, samples; when it is full the oldest sample
+    /// is dropped, so a slow consumer never holds the solver back.
+    #[arg(long, value_name = "N", default_value_t = ShmOptions::default().buffer as u64,
+          value_parser = clap::value_parser!(u64).range(1..), requires = "shm")]
+    shm_buffer: u64,
+}
+
+impl ShmArgs {
+    /// The service names and settings, when --shm is on.
+    fn target(&self) -> Result<Option<(ServiceNames, ShmOptions)>, String> {
+        if !self.shm {
+            return Ok(None);
+        }
+        let names = ServiceNames::new(&self.shm_prefix).map_err(|e| e.to_string())?;
+        let opts = ShmOptions {
+            buffer: self.shm_buffer as usize,
+            ..ShmOptions::default()
+        };
+        Ok(Some((names, opts)))
+    }
 }
 
 #[derive(Subcommand)]
@@ -48,6 +81,8 @@ enum Command {
         #[arg(long, value_name = "N", default_value_t = 1,
               value_parser = clap::value_parser!(u64).range(1..))]
         record_particles_every: u64,
+        #[command(flatten)]
+        shm: ShmArgs,
     },
     /// Show a recording's topics, types, message counts, time range and case metadata.
     Inspect {
@@ -70,6 +105,8 @@ enum Command {
         /// Only these topics, comma-separated (default: all).
         #[arg(long, value_delimiter = ',', value_name = "TOPIC,...")]
         topics: Vec<String>,
+        #[command(flatten)]
+        shm: ShmArgs,
     },
     /// Validate a case without running it; print the resolved case and the step's stages.
     Check {
@@ -111,6 +148,7 @@ fn main() -> ExitCode {
             quiet,
             record,
             record_particles_every,
+            shm,
         } => run(
             case,
             out,
@@ -125,6 +163,7 @@ fn main() -> ExitCode {
                     },
                 )
             }),
+            shm,
         ),
         Command::Inspect { file } => match record::inspect(&file) {
             Ok(r) => {
@@ -142,7 +181,8 @@ fn main() -> ExitCode {
             rate,
             fast,
             topics,
-        } => replay(file, out, if fast { 0.0 } else { rate }, topics),
+            shm,
+        } => replay(file, out, if fast { 0.0 } else { rate }, topics, shm),
     }
 }
 
@@ -155,7 +195,20 @@ fn parse_rate(s: &str) -> Result<f64, String> {
     }
 }
 
-fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -> ExitCode {
+fn replay(
+    file: PathBuf,
+    out: Option<PathBuf>,
+    rate: f64,
+    topics: Vec<String>,
+    shm: ShmArgs,
+) -> ExitCode {
+    let shm = match shm.target() {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let mut dir = None;
     let opts = ReplayOptions { rate, topics };
     let result = record::replay(&file, &opts, |scene| {
@@ -166,9 +219,16 @@ fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -
             scene.name,
             d.display()
         );
+        let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
+        if let Some((names, opts)) = &shm {
+            let p = ShmPublisher::create(names, &scene, *opts, 0)?;
+            eprintln!("publishing on shared memory: {}particles", names.prefix());
+            sinks.push(Box::new(p));
+        }
         let sink = CsvPlots::create(&d, scene).map_err(|e| format!("{}: {e}", d.display()))?;
         dir = Some(d);
-        Ok(vec![Box::new(sink) as Box<dyn Sink>])
+        sinks.push(Box::new(sink));
+        Ok(sinks)
     });
     match result {
         Ok(n) => {
@@ -206,7 +266,15 @@ fn run(
     set: Vec<String>,
     quiet: bool,
     record: Option<(PathBuf, RecordOptions)>,
+    shm: ShmArgs,
 ) -> ExitCode {
+    let shm = match shm.target() {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let scene = match case::load(&case_path, &set) {
         Ok(s) => s,
         Err(e) => {
@@ -246,6 +314,25 @@ fn run(
         },
         None => None,
     };
+    let mut shm = match &shm {
+        Some((names, opts)) => {
+            match ShmPublisher::create(names, sim.scene(), *opts, sim.particles().len()) {
+                Ok(p) => {
+                    eprintln!(
+                        "publishing on shared memory: {0}particles, {0}sensors, {0}events",
+                        names.prefix()
+                    );
+                    Some(p)
+                }
+                Err(e) => {
+                    eprintln!("cannot publish on shared memory: {e}");
+                    return ExitCode::from(1);
+                }
+            }
+        }
+        None => None,
+    };
+    let mut shm_error = None;
     let signal = stop_on_signals();
     let bar = if quiet {
         ProgressBar::hidden()
@@ -279,11 +366,23 @@ fn run(
             if let Err(e) = rec.record(&r) {
                 io_error.get_or_insert(e);
             }
-            if let Some(m) = mcap.as_mut().filter(|_| record_error.is_none()) {
-                let f = Frame::from_step(&sim, &r, m.wants_particles(r.step), 0);
-                if let Err(e) = m.frame(&f) {
+            let mcap_on = mcap.as_ref().filter(|_| record_error.is_none());
+            let shm_on = shm.is_some() && shm_error.is_none();
+            if mcap_on.is_some() || shm_on {
+                // the cloud message only for the recorder: shm writes it from the arrays
+                let cloud = mcap_on.is_some_and(|m| m.wants_particles(r.step));
+                let f = Frame::from_step(&sim, &r, cloud, 0);
+                if let Some(m) = mcap.as_mut().filter(|_| record_error.is_none())
+                    && let Err(e) = m.frame(&f)
+                {
                     eprintln!("error recording: {e}; recording stops here");
                     record_error = Some(e);
+                }
+                if let Some(p) = shm.as_mut().filter(|_| shm_on)
+                    && let Err(e) = p.publish(&f, Some(sim.particles()))
+                {
+                    eprintln!("error publishing on shared memory: {e}; publishing stops here");
+                    shm_error = Some(e);
                 }
             }
             let frac = sim.time() / end;
@@ -332,6 +431,19 @@ fn run(
         match m.close() {
             Ok(n) => eprintln!("recorded {n} messages to {}", path.display()),
             Err(e) => eprintln!("error finishing the recording: {e}"),
+        }
+    }
+    if let Some(p) = shm.take() {
+        let names = p.names().clone();
+        match p.close() {
+            Ok(s) => eprintln!(
+                "published {} clouds and {} sensor samples on {}particles ({:.1} µs per frame)",
+                s.clouds,
+                s.sensor_samples,
+                names.prefix(),
+                s.busy.as_secs_f64() * 1e6 / s.frames.max(1) as f64
+            ),
+            Err(e) => eprintln!("error ending the shared-memory stream: {e}"),
         }
     }
     let error = result
@@ -386,7 +498,7 @@ fn run(
     }
     if let Some(sig) = interrupted {
         ExitCode::from(128 + sig as u8)
-    } else if result.is_err() || record_error.is_some() {
+    } else if result.is_err() || record_error.is_some() || shm_error.is_some() {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS

@@ -1,0 +1,542 @@
+//! The shared-memory path end to end: `isph-r run --shm` in its own process, consumers in
+//! others (this test process through the library's consumer API, and a Python script on the
+//! PyPI `iceoryx2` bindings with numpy). What a consumer received is compared with the MCAP
+//! recording the same run wrote (`--record`, a separate sink fed the same frames, written
+//! from the `PointCloud2` message rather than the particle arrays): every cloud, bit for bit.
+//!
+//! Every test uses its own service prefix (test name + pid), so tests in parallel, and other
+//! users of iceoryx2 on the machine, do not share services.
+
+use isph_r::msgs::build::point_cloud_columns;
+use isph_r::record::{self, ReplayOptions};
+use isph_r::shm::{Consumer, ServiceNames, ShmOptions, Wake};
+use isph_r::sink::{Frame, Sink, SinkError};
+use std::cell::RefCell;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::rc::Rc;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_isph-r");
+const CASE: &str = "cases/hydrostatic.toml";
+/// A coarse still-water tank: about 50 steps, a probe sampled every step.
+const SHORT: &[&str] = &[
+    "particles.spacing=0.02",
+    "time.end=0.25",
+    "output.snapshots=[]",
+];
+/// Queue per consumer large enough that no frame of these runs is dropped even when a
+/// consumer is descheduled for a while (the machine is shared); overflow is tested apart.
+const BUFFER: usize = 512;
+
+fn python() -> PathBuf {
+    let p = std::env::var_os("ISPH_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
+    assert!(
+        p.exists(),
+        "{}: no Python with the iceoryx2 bindings; run `bash .ci/python-env` (it creates \
+         .venv) or set ISPH_PYTHON",
+        p.display()
+    );
+    p
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("isph_r_shm_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn prefix(name: &str) -> String {
+    format!("isph_test/{name}_{}/", std::process::id())
+}
+
+fn options() -> ShmOptions {
+    ShmOptions {
+        buffer: BUFFER,
+        ..ShmOptions::default()
+    }
+}
+
+/// Starts `isph-r run` on `prefix`, recording to `<dir>/run.mcap`.
+fn solver(dir: &Path, prefix: &str, overrides: &[&str]) -> Child {
+    let mut c = Command::new(BIN);
+    c.current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", CASE, "--quiet", "--out"])
+        .arg(dir.join("out"))
+        .arg("--record")
+        .arg(dir.join("run.mcap"))
+        .args(["--shm", "--shm-prefix", prefix, "--shm-buffer"])
+        .arg(BUFFER.to_string());
+    for o in overrides {
+        c.args(["--set", o]);
+    }
+    c.stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits for the solver; its stderr; panics unless it succeeded.
+fn finish(child: Child) -> String {
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "solver failed ({}):\n{err}", o.status);
+    err
+}
+
+/// A cloud as a consumer saw it.
+#[derive(Debug, Clone, PartialEq)]
+struct Cloud {
+    step: u64,
+    time: f64,
+    x: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+}
+
+/// The frames of a recording, decoded by the recorder's own replay.
+fn recorded(file: &Path) -> Vec<Frame> {
+    struct Capture(Rc<RefCell<Vec<Frame>>>);
+    impl Sink for Capture {
+        fn frame(&mut self, f: &Frame) -> Result<(), SinkError> {
+            self.0.borrow_mut().push(f.clone());
+            Ok(())
+        }
+        fn finish(self: Box<Self>) -> Result<(), SinkError> {
+            Ok(())
+        }
+    }
+    let frames = Rc::new(RefCell::new(Vec::new()));
+    let f2 = Rc::clone(&frames);
+    let opts = ReplayOptions {
+        rate: 0.0,
+        topics: vec![],
+    };
+    record::replay(file, &opts, move |_| {
+        Ok(vec![Box::new(Capture(f2)) as Box<dyn Sink>])
+    })
+    .unwrap();
+    frames.take()
+}
+
+/// The clouds of a recording.
+fn recorded_clouds(file: &Path) -> Vec<Cloud> {
+    recorded(file)
+        .iter()
+        .filter_map(|f| {
+            let pc = f.particles.as_ref()?;
+            let (v, _, _) = point_cloud_columns(pc).unwrap();
+            Some(Cloud {
+                step: f.step,
+                time: f.time,
+                x: v.iter().map(|r| r[0]).collect(),
+                z: v.iter().map(|r| r[1]).collect(),
+                p: v.iter().map(|r| r[4]).collect(),
+            })
+        })
+        .collect()
+}
+
+/// Every received cloud equals the recorded one of the same step, bit for bit, and none is
+/// missing.
+fn same_clouds(got: &[Cloud], want: &[Cloud], who: &str) {
+    assert!(!want.is_empty(), "the recording has no clouds");
+    let steps = |c: &[Cloud]| c.iter().map(|c| c.step).collect::<Vec<_>>();
+    assert_eq!(steps(got), steps(want), "{who}: steps received");
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for (g, w) in got.iter().zip(want) {
+        let at = format!("{who}, step {}", w.step);
+        assert_eq!(g.time.to_bits(), w.time.to_bits(), "{at}: time");
+        assert_eq!(g.p.len(), w.p.len(), "{at}: particle count");
+        assert_eq!(bits(&g.p), bits(&w.p), "{at}: pressures");
+        assert_eq!(bits(&g.x), bits(&w.x), "{at}: x");
+        assert_eq!(bits(&g.z), bits(&w.z), "{at}: z");
+    }
+    // the run is not trivial: the pressure field is there
+    let last = want.last().unwrap();
+    assert!(
+        last.p.iter().any(|&p| p > 1000.0),
+        "no hydrostatic pressure in the last cloud"
+    );
+}
+
+/// What a consumer in this process collected.
+#[derive(Default)]
+struct Received {
+    clouds: Vec<Cloud>,
+    /// (step, values) per sensor sample.
+    sensors: Vec<(u64, Vec<f64>)>,
+    ended: bool,
+}
+
+/// Reads clouds and sensors until the end event or `idle` without events; `progress` gets
+/// the number of clouds after each.
+fn consume(c: &Consumer, idle: Duration, progress: Option<&mpsc::Sender<usize>>) -> Received {
+    let mut r = Received::default();
+    let mut last = Instant::now();
+    loop {
+        let wake = c.wait(Duration::from_millis(100)).unwrap();
+        if wake != Wake::Timeout {
+            last = Instant::now();
+        }
+        while let Some(s) = c.next_cloud().unwrap() {
+            let h = *s.header();
+            assert_eq!(s.x().unwrap().len(), h.particle_count);
+            r.clouds.push(Cloud {
+                step: h.step,
+                time: h.time,
+                x: s.x().unwrap().to_vec(),
+                z: s.z().unwrap().to_vec(),
+                p: s.pressure().unwrap().to_vec(),
+            });
+            if let Some(tx) = progress {
+                let _ = tx.send(r.clouds.len());
+            }
+        }
+        while let Some(s) = c.next_sensors().unwrap() {
+            r.sensors.push((s.header.step, s.values));
+        }
+        if wake == Wake::End {
+            r.ended = true;
+            return r;
+        }
+        if last.elapsed() > idle {
+            return r;
+        }
+    }
+}
+
+/// A consumer in a thread of this process: its connection is made before this returns.
+fn consumer_thread(
+    prefix: &str,
+    progress: Option<mpsc::Sender<usize>>,
+) -> std::thread::JoinHandle<Received> {
+    consumer_thread_idle(prefix, progress, Duration::from_secs(60))
+}
+
+fn consumer_thread_idle(
+    prefix: &str,
+    progress: Option<mpsc::Sender<usize>>,
+    idle: Duration,
+) -> std::thread::JoinHandle<Received> {
+    let names = ServiceNames::new(prefix).unwrap();
+    let (ready_tx, ready_rx) = mpsc::channel();
+    let h = std::thread::spawn(move || {
+        let c = Consumer::connect(&names, &options()).unwrap();
+        ready_tx.send(()).unwrap();
+        consume(&c, idle, progress.as_ref())
+    });
+    ready_rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("consumer did not connect");
+    h
+}
+
+#[test]
+fn rust_consumer_receives_every_cloud_and_sensor_sample_as_published() {
+    let d = scratch("rust");
+    let p = prefix("rust");
+    let consumer = consumer_thread(&p, None);
+    let err = finish(solver(&d, &p, SHORT));
+    let got = consumer.join().unwrap();
+    assert!(got.ended, "no end-of-stream event");
+    let frames = recorded(&d.join("run.mcap"));
+    same_clouds(
+        &got.clouds,
+        &recorded_clouds(&d.join("run.mcap")),
+        "Rust consumer",
+    );
+    assert!(
+        err.contains(&format!("published {} clouds", frames.len())),
+        "{err}"
+    );
+
+    // sensors: every frame in which the probe sampled, with the recorded values
+    let names = vec!["p_bottom".to_string()];
+    let want: Vec<(u64, Vec<u64>)> = frames
+        .iter()
+        .filter(|f| f.readings(&names).iter().any(Option::is_some))
+        .map(|f| {
+            let v = f.readings(&names);
+            (
+                f.step,
+                v.iter().map(|x| x.unwrap_or(f64::NAN).to_bits()).collect(),
+            )
+        })
+        .collect();
+    let got_sensors: Vec<(u64, Vec<u64>)> = got
+        .sensors
+        .iter()
+        .map(|(s, v)| (*s, v.iter().map(|x| x.to_bits()).collect()))
+        .collect();
+    assert!(!want.is_empty(), "the probe never sampled");
+    assert_eq!(got_sensors, want, "sensor samples");
+}
+
+/// Runs the Python consumer on `prefix` writing to `out`; returns it once it is subscribed,
+/// with a channel of its stdout lines.
+fn python_consumer(prefix: &str, out: &Path) -> (Child, mpsc::Receiver<String>) {
+    let mut c = Command::new(python())
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/shm_consumer.py"))
+        .args(["--prefix", prefix, "--buffer", &BUFFER.to_string(), "--out"])
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let stdout = c.stdout.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for l in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    let first = rx.recv_timeout(Duration::from_secs(60));
+    assert_eq!(
+        first.as_deref(),
+        Ok("ready"),
+        "Python consumer did not start"
+    );
+    (c, rx)
+}
+
+/// Reads the Python consumer's dump.
+fn read_dump(path: &Path) -> Vec<Cloud> {
+    let b = std::fs::read(path).unwrap();
+    let words: Vec<u64> = b
+        .chunks_exact(8)
+        .map(|w| u64::from_le_bytes(w.try_into().unwrap()))
+        .collect();
+    assert_eq!(words.len() * 8, b.len(), "dump of whole words");
+    let mut w = words.into_iter();
+    let mut clouds = Vec::new();
+    while let Some(step) = w.next() {
+        let time = f64::from_bits(w.next().unwrap());
+        let n = w.next().unwrap() as usize;
+        let mut col = || {
+            (0..n)
+                .map(|_| f64::from_bits(w.next().unwrap()))
+                .collect::<Vec<_>>()
+        };
+        let (x, z, p) = (col(), col(), col());
+        clouds.push(Cloud {
+            step,
+            time,
+            x,
+            z,
+            p,
+        });
+    }
+    clouds
+}
+
+#[test]
+fn python_consumer_started_first_receives_every_cloud_as_published() {
+    let d = scratch("python");
+    let p = prefix("python");
+    // the Python side creates the services (no solver yet), the solver opens them
+    let (py, _lines) = python_consumer(&p, &d.join("py.bin"));
+    std::thread::sleep(Duration::from_millis(500));
+    finish(solver(&d, &p, SHORT));
+    let o = py.wait_with_output().unwrap();
+    assert!(o.status.success(), "Python consumer failed: {}", o.status);
+    same_clouds(
+        &read_dump(&d.join("py.bin")),
+        &recorded_clouds(&d.join("run.mcap")),
+        "Python consumer",
+    );
+    // and its sensor samples: the probe on every step it sampled
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("py.bin.sensors.json")).unwrap()).unwrap();
+    let frames = recorded(&d.join("run.mcap"));
+    let names = vec!["p_bottom".to_string()];
+    let want: Vec<(u64, f64)> = frames
+        .iter()
+        .filter_map(|f| Some((f.step, f.readings(&names)[0]?)))
+        .collect();
+    let got: Vec<(u64, f64)> = s
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            (
+                r["step"].as_u64().unwrap(),
+                r["values"]["p_bottom"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(got.len(), want.len(), "sensor samples");
+    for ((gs, gv), (ws, wv)) in got.iter().zip(&want) {
+        assert_eq!(gs, ws);
+        // JSON carries the shortest decimal that round-trips, parsed back here
+        assert!(
+            (gv - wv).abs() <= 1e-12 * wv.abs(),
+            "step {ws}: {gv} vs {wv}"
+        );
+    }
+}
+
+#[test]
+fn rust_consumer_started_long_before_the_solver_connects() {
+    let d = scratch("first");
+    let p = prefix("first");
+    let consumer = consumer_thread(&p, None);
+    // nothing publishes for a while: the consumer waits on services it created itself
+    std::thread::sleep(Duration::from_secs(2));
+    finish(solver(&d, &p, SHORT));
+    let got = consumer.join().unwrap();
+    assert!(got.ended);
+    same_clouds(
+        &got.clouds,
+        &recorded_clouds(&d.join("run.mcap")),
+        "consumer started first",
+    );
+}
+
+/// A run of a few seconds on a shared machine (so a consumer can be killed in its middle).
+const LONGER: &[&str] = &[
+    "particles.spacing=0.02",
+    "time.end=1.5",
+    "output.snapshots=[]",
+];
+
+#[test]
+fn a_killed_consumer_does_not_disturb_the_solver_or_other_consumers() {
+    let d = scratch("killed");
+    let p = prefix("killed");
+    let (mut py, lines) = python_consumer(&p, &d.join("py.bin"));
+    let (tx, rx) = mpsc::channel();
+    let survivor = consumer_thread(&p, Some(tx));
+    let run = solver(&d, &p, LONGER);
+    // SIGKILL the Python consumer once it has taken a few clouds
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let l = lines
+            .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+            .expect("Python consumer received no clouds");
+        if l.starts_with("cloud 5 ") {
+            break;
+        }
+    }
+    py.kill().unwrap(); // SIGKILL: no cleanup, samples possibly still borrowed
+    py.wait().unwrap();
+    let at_kill = rx.try_iter().last().unwrap_or(0);
+    let err = finish(run);
+    let got = survivor.join().unwrap();
+    let want = recorded_clouds(&d.join("run.mcap"));
+    assert!(
+        at_kill < want.len(),
+        "the consumer was killed only after the run ({at_kill} of {} clouds)",
+        want.len()
+    );
+    assert!(got.ended);
+    same_clouds(&got.clouds, &want, "surviving consumer");
+    assert!(
+        err.contains(&format!("published {} clouds", want.len())),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_solver_restarted_after_sigkill_publishes_on_the_same_services() {
+    let d1 = scratch("crash1");
+    let d2 = scratch("crash2");
+    let p = prefix("crash");
+    let (tx, rx) = mpsc::channel();
+    let consumer = consumer_thread(&p, Some(tx));
+    let mut first = solver(&d1, &p, LONGER);
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while rx
+        .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+        .expect("no cloud from the first solver")
+        < 5
+    {}
+    first.kill().unwrap(); // SIGKILL: its node, publisher and samples are left behind
+    assert!(!first.wait().unwrap().success());
+    // the restarted solver takes over the prefix (one publisher per prefix: a stale one
+    // would refuse it) and the consumer that stayed receives its whole run
+    finish(solver(&d2, &p, SHORT));
+    let got = consumer.join().unwrap();
+    assert!(got.ended, "no end event from the restarted solver");
+    let restart = got
+        .clouds
+        .iter()
+        .rposition(|c| c.step == 1)
+        .expect("no cloud of the restarted run");
+    assert!(restart >= 5, "the first run's clouds came first");
+    same_clouds(
+        &got.clouds[restart..],
+        &recorded_clouds(&d2.join("run.mcap")),
+        "after the restart",
+    );
+}
+
+#[test]
+fn two_tanks_with_different_prefixes_do_not_collide() {
+    let (da, db) = (scratch("tank_a"), scratch("tank_b"));
+    let (pa, pb) = (prefix("tank_a"), prefix("tank_b"));
+    let (ca, cb) = (consumer_thread(&pa, None), consumer_thread(&pb, None));
+    // two resolutions, so the clouds differ in size
+    let b_overrides = [
+        "particles.spacing=0.025",
+        "time.end=0.25",
+        "output.snapshots=[]",
+    ];
+    let (ra, rb) = (solver(&da, &pa, SHORT), solver(&db, &pb, &b_overrides));
+    finish(ra);
+    finish(rb);
+    let (ga, gb) = (ca.join().unwrap(), cb.join().unwrap());
+    let (wa, wb) = (
+        recorded_clouds(&da.join("run.mcap")),
+        recorded_clouds(&db.join("run.mcap")),
+    );
+    assert_ne!(wa[0].p.len(), wb[0].p.len());
+    same_clouds(&ga.clouds, &wa, "tank A");
+    same_clouds(&gb.clouds, &wb, "tank B");
+}
+
+#[test]
+fn a_second_solver_on_a_prefix_in_use_is_refused_clearly() {
+    let d = scratch("busy");
+    let p = prefix("busy");
+    let (tx, rx) = mpsc::channel();
+    let watcher = consumer_thread_idle(&p, Some(tx), Duration::from_secs(2));
+    let mut hold = solver(&d, &p, LONGER);
+    rx.recv_timeout(Duration::from_secs(120))
+        .expect("the first solver published nothing");
+    let o = Command::new(BIN)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", CASE, "--quiet", "--shm", "--shm-prefix", &p, "--out"])
+        .arg(d.join("second"))
+        .args(SHORT.iter().flat_map(|s| ["--set", s]))
+        .output()
+        .unwrap();
+    let _ = hold.kill();
+    let _ = hold.wait();
+    let _ = watcher.join();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("another solver is publishing on this prefix"),
+        "{err}"
+    );
+}
+
+#[test]
+fn shm_options_are_checked_on_the_command_line() {
+    let o = Command::new(BIN)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", CASE, "--shm", "--shm-prefix", "no_slash"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("must be non-empty and end in '/'"), "{err}");
+}
