@@ -427,7 +427,7 @@ pub fn read_cloud(b: &[u8]) -> Result<(CloudHeader, Vec<Column>), LayoutError> {
         if size != element_size(c.dtype) || !matches!(c.dtype, DTYPE_FLOAT64 | DTYPE_UINT8) {
             return Err(bad(format!("dtype {} of {size} bytes", c.dtype)));
         }
-        if c.offset % ALIGNMENT != 0 || c.offset + size * h.particle_count > b.len() {
+        if !c.offset.is_multiple_of(ALIGNMENT) || c.offset + size * h.particle_count > b.len() {
             return Err(bad(format!(
                 "offset {} + {} × {size} bytes outside the {}-byte payload or misaligned",
                 c.offset,
