@@ -249,12 +249,11 @@ fn replay(
 fn stop_on_signals() -> Arc<AtomicUsize> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let flag = Arc::new(AtomicUsize::new(0));
+    let armed = Arc::new(std::sync::atomic::AtomicBool::new(false));
     for sig in [SIGINT, SIGTERM] {
-        // a second signal while the first is being handled ends the process at once
-        let _ = signal_hook::flag::register_conditional_default(
-            sig,
-            Arc::new(std::sync::atomic::AtomicBool::new(false)),
-        );
+        // the first signal arms this, and a second one then ends the process at once
+        let _ = signal_hook::flag::register_conditional_default(sig, Arc::clone(&armed));
+        let _ = signal_hook::flag::register(sig, Arc::clone(&armed));
         let _ = signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize);
     }
     flag
@@ -268,6 +267,8 @@ fn run(
     record: Option<(PathBuf, RecordOptions)>,
     shm: ShmArgs,
 ) -> ExitCode {
+    // from the start, so that a signal during the set-up also ends the run cleanly
+    let signal = stop_on_signals();
     let shm = match shm.target() {
         Ok(t) => t,
         Err(e) => {
@@ -333,7 +334,6 @@ fn run(
         None => None,
     };
     let mut shm_error = None;
-    let signal = stop_on_signals();
     let bar = if quiet {
         ProgressBar::hidden()
     } else {

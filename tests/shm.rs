@@ -130,13 +130,13 @@ fn recorded_clouds(file: &Path) -> Vec<Cloud> {
         .iter()
         .filter_map(|f| {
             let pc = f.particles.as_ref()?;
-            let (v, _, _) = point_cloud_columns(pc).unwrap();
+            let c = point_cloud_columns(pc).unwrap();
             Some(Cloud {
                 step: f.step,
                 time: f.time,
-                x: v.iter().map(|r| r[0]).collect(),
-                z: v.iter().map(|r| r[1]).collect(),
-                p: v.iter().map(|r| r[4]).collect(),
+                x: c.pos.iter().map(|r| r[0]).collect(),
+                z: c.pos.iter().map(|r| r[1]).collect(),
+                p: c.p,
             })
         })
         .collect()
