@@ -540,3 +540,83 @@ fn shm_options_are_checked_on_the_command_line() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("must be non-empty and end in '/'"), "{err}");
 }
+
+#[test]
+fn replay_publishes_the_recorded_clouds() {
+    let d = scratch("replay");
+    // a recording made without --shm, on a prefix nobody listens to
+    finish(solver(&d, &prefix("replay_unused"), SHORT));
+    let p = prefix("replay");
+    let consumer = consumer_thread(&p, None);
+    let o = Command::new(BIN)
+        .arg("replay")
+        .arg(d.join("run.mcap"))
+        .arg("--out")
+        .arg(d.join("replay"))
+        .args(["--fast", "--shm", "--shm-prefix", &p, "--shm-buffer"])
+        .arg(BUFFER.to_string())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let got = consumer.join().unwrap();
+    assert!(got.ended, "no end event from the replay");
+    // the replay de-interleaves the recorded PointCloud2 into the same columns
+    same_clouds(&got.clouds, &recorded_clouds(&d.join("run.mcap")), "replay");
+}
+
+#[test]
+fn a_stalled_consumer_loses_the_oldest_clouds_and_never_blocks_the_solver() {
+    let d = scratch("overflow");
+    let p = prefix("overflow");
+    let names = ServiceNames::new(&p).unwrap();
+    let small = ShmOptions {
+        buffer: 2,
+        history: 1,
+        ..ShmOptions::default()
+    };
+    let c = Consumer::connect(&names, &small).unwrap();
+    let mut run = Command::new(BIN);
+    run.current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", CASE, "--quiet", "--out"])
+        .arg(d.join("out"))
+        .arg("--record")
+        .arg(d.join("run.mcap"))
+        .args(["--shm", "--shm-prefix", &p, "--shm-buffer", "2"])
+        .stderr(Stdio::piped());
+    for o in SHORT {
+        run.args(["--set", o]);
+    }
+    let mut run = run.spawn().unwrap();
+    // the first cloud, then this consumer stalls (a visualiser stuck drawing)
+    let first = loop {
+        c.wait(Duration::from_millis(100)).unwrap();
+        if let Some(s) = c.next_cloud().unwrap() {
+            break s.header().step;
+        }
+    };
+    // the solver is not held back: it finishes while nobody reads
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while run.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the solver did not finish");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let err = finish(run);
+    let want = recorded_clouds(&d.join("run.mcap"));
+    assert!(
+        want.len() > 10 && first < 5,
+        "first cloud {first} of {}",
+        want.len()
+    );
+    assert!(
+        err.contains(&format!("published {} clouds", want.len())),
+        "{err}"
+    );
+    // what was queued meanwhile: only the newest two; the solver overwrote the oldest
+    let got = consume(&c, Duration::from_secs(5), None);
+    assert!(got.ended);
+    same_clouds(
+        &got.clouds,
+        &want[want.len() - 2..],
+        "the consumer that fell behind",
+    );
+}

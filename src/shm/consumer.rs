@@ -77,7 +77,8 @@ impl Consumer {
         &self.names
     }
 
-    /// Waits at most `timeout` for the publisher's next event.
+    /// Waits at most `timeout` for the publisher's next event. Call this (or the `next_*`
+    /// methods) regularly: a subscriber connects to a publisher that appeared only then.
     pub fn wait(&self, timeout: Duration) -> Result<Wake, ShmError> {
         let mut wake = Wake::Timeout;
         let mut seen = |a: iceoryx2::port::EventActivation| {
@@ -95,6 +96,16 @@ impl Consumer {
         self.listener
             .try_wait(&mut seen)
             .map_err(|e| ShmError::service(&self.names.events(), "wait", e))?;
+        // a subscriber connects to a new publisher only when it looks for samples; do it here
+        // so that a consumer that waits but reads late still gets what was queued for it,
+        // even once the publisher has gone
+        for (sub, name) in [
+            (&self.particles, self.names.particles()),
+            (&self.sensors, self.names.sensors()),
+        ] {
+            sub.has_samples()
+                .map_err(|e| ShmError::service(&name, "connect to the publisher", e))?;
+        }
         Ok(wake)
     }
 
