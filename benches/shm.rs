@@ -15,7 +15,8 @@
 //! building the `sensor_msgs/PointCloud2` of the cloud and CDR-encoding it (the DDS path of the
 //! node does at least this; its network hop is not measured here).
 //!
-//! Frames are paced (`PACE`) so the latency is the transport's, not a queue's.
+//! Frames are paced (`PACE`) so the latency is the transport's, not a queue's. Without
+//! `--bench` (as `cargo test --all-targets` runs it) it only publishes five small frames.
 
 use isph_r::case;
 use isph_r::particles::{Kind, Particles};
@@ -131,7 +132,11 @@ fn bench(n: usize, frames: u64) {
 }
 
 fn main() {
-    // `cargo bench` passes --bench; nothing else to parse
-    bench(10_000, 300);
-    bench(100_000, 150);
+    if std::env::args().any(|a| a == "--bench") {
+        bench(10_000, 300);
+        bench(100_000, 150);
+    } else {
+        // `cargo test --all-targets` runs this too (without --bench): a quick check it works
+        bench(1_000, 5);
+    }
 }

@@ -403,7 +403,7 @@ fn rust_consumer_started_long_before_the_solver_connects() {
 /// A run of a few seconds on a shared machine (so a consumer can be killed in its middle).
 const LONGER: &[&str] = &[
     "particles.spacing=0.02",
-    "time.end=1.5",
+    "time.end=3.0",
     "output.snapshots=[]",
 ];
 
@@ -412,8 +412,7 @@ fn a_killed_consumer_does_not_disturb_the_solver_or_other_consumers() {
     let d = scratch("killed");
     let p = prefix("killed");
     let (mut py, lines) = python_consumer(&p, &d.join("py.bin"));
-    let (tx, rx) = mpsc::channel();
-    let survivor = consumer_thread(&p, Some(tx));
+    let survivor = consumer_thread(&p, None);
     let run = solver(&d, &p, LONGER);
     // SIGKILL the Python consumer once it has taken a few clouds
     let deadline = Instant::now() + Duration::from_secs(120);
@@ -427,15 +426,14 @@ fn a_killed_consumer_does_not_disturb_the_solver_or_other_consumers() {
     }
     py.kill().unwrap(); // SIGKILL: no cleanup, samples possibly still borrowed
     py.wait().unwrap();
-    let at_kill = rx.try_iter().last().unwrap_or(0);
+    let mut run = run;
+    assert!(
+        run.try_wait().unwrap().is_none(),
+        "the solver had finished before the consumer was killed"
+    );
     let err = finish(run);
     let got = survivor.join().unwrap();
     let want = recorded_clouds(&d.join("run.mcap"));
-    assert!(
-        at_kill < want.len(),
-        "the consumer was killed only after the run ({at_kill} of {} clouds)",
-        want.len()
-    );
     assert!(got.ended);
     same_clouds(&got.clouds, &want, "surviving consumer");
     assert!(

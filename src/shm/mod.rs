@@ -63,6 +63,13 @@ use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe}
 /// same shared-memory format as `ipc::Service`, which the Python bindings use).
 pub type Ipc = ipc_threadsafe::Service;
 
+// A front end may make the publisher on one thread and step on another (the ROS 2 node).
+const _: fn() = || {
+    fn send<T: Send>() {}
+    send::<ShmPublisher>();
+    send::<Consumer>();
+};
+
 /// Event id sent after each frame (once its cloud and sensor samples are out).
 pub const EVENT_FRAME: usize = 1;
 /// Event id sent when the publisher finishes (end of the run or of the replay).
