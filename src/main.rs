@@ -8,7 +8,7 @@ use isph_r::case;
 use isph_r::output::RunRecorder;
 use isph_r::particles::Kind;
 use isph_r::record::{self, McapRecorder, RecordOptions, ReplayOptions};
-use isph_r::shm::{ServiceNames, ShmOptions, ShmPublisher};
+use isph_r::shm::{ServiceNames, ShmArgs, ShmPublisher};
 use isph_r::sink::{CsvPlots, Frame, Sink};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,38 +25,6 @@ use std::time::Instant;
 struct Cli {
     #[command(subcommand)]
     command: Command,
-}
-
-/// Publishing frames over iceoryx2 shared memory (`run`, `replay`).
-#[derive(clap::Args, Clone)]
-struct ShmArgs {
-    /// Publish every frame over iceoryx2 shared memory: services <PREFIX>particles,
-    /// <PREFIX>sensors and <PREFIX>events (see README, "Shared memory").
-    #[arg(long)]
-    shm: bool,
-    /// Prefix of the shared-memory service names; two tanks on one machine need two prefixes.
-    #[arg(long, value_name = "PREFIX", default_value = isph_r::shm::DEFAULT_PREFIX, requires = "shm")]
-    shm_prefix: String,
-    /// Queue length of each shared-memory consumer, samples; when it is full the oldest sample
-    /// is dropped, so a slow consumer never holds the solver back.
-    #[arg(long, value_name = "N", default_value_t = ShmOptions::default().buffer as u64,
-          value_parser = clap::value_parser!(u64).range(1..), requires = "shm")]
-    shm_buffer: u64,
-}
-
-impl ShmArgs {
-    /// The service names and settings, when --shm is on.
-    fn target(&self) -> Result<Option<(ServiceNames, ShmOptions)>, String> {
-        if !self.shm {
-            return Ok(None);
-        }
-        let names = ServiceNames::new(&self.shm_prefix).map_err(|e| e.to_string())?;
-        let opts = ShmOptions {
-            buffer: self.shm_buffer as usize,
-            ..ShmOptions::default()
-        };
-        Ok(Some((names, opts)))
-    }
 }
 
 #[derive(Subcommand)]
@@ -202,7 +170,7 @@ fn replay(
     topics: Vec<String>,
     shm: ShmArgs,
 ) -> ExitCode {
-    let shm = match shm.target() {
+    let shm = match shm.target(ServiceNames::default()) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("error: {e}");
@@ -269,7 +237,7 @@ fn run(
 ) -> ExitCode {
     // from the start, so that a signal during the set-up also ends the run cleanly
     let signal = stop_on_signals();
-    let shm = match shm.target() {
+    let shm = match shm.target(ServiceNames::default()) {
         Ok(t) => t,
         Err(e) => {
             eprintln!("error: {e}");

@@ -49,6 +49,17 @@
 //!   service exists) need no settings at all.
 //! * One publisher per prefix: a second solver on the same prefix is refused.
 
+//!
+//! # Front ends
+//!
+//! A front end flattens [`ShmArgs`] into its options, turns them into names and settings with
+//! [`ShmArgs::target`], creates one [`ShmPublisher`] and, after each step, calls
+//! [`ShmPublisher::publish`] with the step's [`crate::sink::Frame`] and the solver's particles
+//! (the cloud is written from the arrays, so the frame need not carry a `PointCloud2`); at the
+//! end [`ShmPublisher::close`] sends [`EVENT_END`]. `run` does this; `replay` uses the
+//! publisher as a plain [`crate::sink::Sink`] (clouds from the recorded `PointCloud2`). The
+//! ROS 2 node's default prefix is [`ServiceNames::for_ros_node`] of its namespace and name.
+
 pub mod consumer;
 pub mod layout;
 pub mod publisher;
@@ -141,6 +152,47 @@ impl ShmError {
             action,
             detail: format!("{detail}{hint}"),
         }
+    }
+}
+
+/// The command-line options of the shared-memory path, for every front end that publishes
+/// (`run`, `replay`, `node`): flatten into the subcommand's arguments.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ShmArgs {
+    /// Publish every frame over iceoryx2 shared memory: services <PREFIX>particles,
+    /// <PREFIX>sensors and <PREFIX>events (see README, "Shared memory").
+    #[arg(long)]
+    pub shm: bool,
+    /// Prefix of the shared-memory service names; two tanks on one machine need two prefixes
+    /// [default: isph/; for `node`: <namespace>/<node name>/].
+    #[arg(long, value_name = "PREFIX", requires = "shm")]
+    pub shm_prefix: Option<String>,
+    /// Queue length of each shared-memory consumer, samples; when it is full the oldest sample
+    /// is dropped, so a slow consumer never holds the solver back.
+    #[arg(long, value_name = "N", default_value_t = ShmOptions::default().buffer as u64,
+          value_parser = clap::value_parser!(u64).range(1..), requires = "shm")]
+    pub shm_buffer: u64,
+}
+
+impl ShmArgs {
+    /// The service names and settings when `--shm` is on (None when off); `default` names
+    /// the services when no `--shm-prefix` was given.
+    pub fn target(
+        &self,
+        default: ServiceNames,
+    ) -> Result<Option<(ServiceNames, ShmOptions)>, ShmError> {
+        if !self.shm {
+            return Ok(None);
+        }
+        let names = match &self.shm_prefix {
+            Some(p) => ServiceNames::new(p)?,
+            None => default,
+        };
+        let opts = ShmOptions {
+            buffer: self.shm_buffer as usize,
+            ..ShmOptions::default()
+        };
+        Ok(Some((names, opts)))
     }
 }
 
