@@ -48,7 +48,6 @@
 //!   the solver fail with an error that says so. Consumers that only *open* (poll until the
 //!   service exists) need no settings at all.
 //! * One publisher per prefix: a second solver on the same prefix is refused.
-
 //!
 //! # Front ends
 //!
@@ -159,18 +158,27 @@ impl ShmError {
 /// (`run`, `replay`, `node`): flatten into the subcommand's arguments.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ShmArgs {
-    /// Publish every frame over iceoryx2 shared memory: services <PREFIX>particles,
-    /// <PREFIX>sensors and <PREFIX>events (see README, "Shared memory").
-    #[arg(long)]
+    /// Publish every frame over shared memory.
+    #[arg(
+        long,
+        help = "Publish every frame over iceoryx2 shared memory: services <PREFIX>particles, \
+                <PREFIX>sensors and <PREFIX>events (see README, \"Shared memory\")"
+    )]
     pub shm: bool,
-    /// Prefix of the shared-memory service names; two tanks on one machine need two prefixes
-    /// [default: isph/; for `node`: <namespace>/<node name>/].
-    #[arg(long, value_name = "PREFIX", requires = "shm")]
+    /// Prefix of the service names (None: the front end's default).
+    #[arg(
+        long,
+        value_name = "PREFIX",
+        requires = "shm",
+        help = "Prefix of the shared-memory service names; two tanks on one machine need two \
+                prefixes [default: isph/; for `node`: <namespace>/<node name>/]"
+    )]
     pub shm_prefix: Option<String>,
-    /// Queue length of each shared-memory consumer, samples; when it is full the oldest sample
-    /// is dropped, so a slow consumer never holds the solver back.
+    /// Queue length of each consumer, samples (≥ 1).
     #[arg(long, value_name = "N", default_value_t = ShmOptions::default().buffer as u64,
-          value_parser = clap::value_parser!(u64).range(1..), requires = "shm")]
+          value_parser = clap::value_parser!(u64).range(1..), requires = "shm",
+          help = "Queue length of each shared-memory consumer, samples; when it is full the \
+                  oldest sample is dropped, so a slow consumer never holds the solver back")]
     pub shm_buffer: u64,
 }
 
