@@ -618,3 +618,43 @@ fn a_stalled_consumer_loses_the_oldest_clouds_and_never_blocks_the_solver() {
         "the consumer that fell behind",
     );
 }
+
+#[test]
+fn the_loaned_memory_grows_with_the_particle_count() {
+    use isph_r::particles::{Kind, Particles};
+    use isph_r::shm::ShmPublisher;
+    let scene = isph_r::case::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(CASE), &[]).unwrap();
+    let names = ServiceNames::new(&prefix("grow")).unwrap();
+    let consumer = consumer_thread(names.prefix(), None);
+    // sized for 10 particles at first; each cloud needs more than the memory there is
+    let mut p = ShmPublisher::create(&names, &scene, options(), 10).unwrap();
+    let sizes = [10usize, 200, 5_000, 60_000, 1_000];
+    let mut sent = Vec::new();
+    for (k, &n) in sizes.iter().enumerate() {
+        let mut ps = Particles::default();
+        for i in 0..n {
+            let x = (i as f64).mul_add(1e-3, k as f64);
+            ps.push(Kind::Fluid, [x, -x], 1e-4, [0.0; 2], i as u32);
+            ps.p[i] = 1e3 * x + 0.125;
+        }
+        let f = Frame {
+            step: k as u64 + 1,
+            time: 0.01 * (k + 1) as f64,
+            ..Frame::default()
+        };
+        p.publish(&f, Some(&ps)).unwrap();
+        sent.push(Cloud {
+            step: f.step,
+            time: f.time,
+            x: ps.pos.iter().map(|q| q[0]).collect(),
+            z: ps.pos.iter().map(|q| q[1]).collect(),
+            p: ps.p.clone(),
+        });
+    }
+    p.close().unwrap();
+    let got = consumer.join().unwrap();
+    assert!(got.ended);
+    let steps = |c: &[Cloud]| c.iter().map(|c| (c.step, c.p.len())).collect::<Vec<_>>();
+    assert_eq!(steps(&got.clouds), steps(&sent));
+    assert!(got.clouds == sent, "a grown cloud arrived damaged");
+}
