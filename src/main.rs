@@ -401,19 +401,12 @@ fn run(
             Err(e) => eprintln!("error finishing the recording: {e}"),
         }
     }
-    if let Some(p) = shm.take() {
+    // the end of the stream lingers a moment for late consumers (shm::publisher::LINGER):
+    // in the background, while the outputs are finished
+    let shm_closing = shm.take().map(|p| {
         let names = p.names().clone();
-        match p.close() {
-            Ok(s) => eprintln!(
-                "published {} clouds and {} sensor samples on {}particles ({:.1} µs per frame)",
-                s.clouds,
-                s.sensor_samples,
-                names.prefix(),
-                s.busy.as_secs_f64() * 1e6 / s.frames.max(1) as f64
-            ),
-            Err(e) => eprintln!("error ending the shared-memory stream: {e}"),
-        }
-    }
+        (names, std::thread::spawn(move || p.close()))
+    });
     let error = result
         .as_ref()
         .err()
@@ -463,6 +456,24 @@ fn run(
             eprintln!("wrote {}", dir.display());
         }
         Err(e) => eprintln!("error writing results: {e}"),
+    }
+    if let Some((names, closing)) = shm_closing {
+        match closing
+            .join()
+            .expect("the shared-memory publisher panicked")
+        {
+            Ok(s) => eprintln!(
+                "published {} clouds and {} sensor samples on {}particles ({:.1} µs per frame)",
+                s.clouds,
+                s.sensor_samples,
+                names.prefix(),
+                s.busy.as_secs_f64() * 1e6 / s.frames.max(1) as f64
+            ),
+            Err(e) => {
+                eprintln!("error ending the shared-memory stream: {e}");
+                shm_error.get_or_insert(e);
+            }
+        }
     }
     if let Some(sig) = interrupted {
         ExitCode::from(128 + sig as u8)

@@ -581,7 +581,12 @@ fn a_stalled_consumer_loses_the_oldest_clouds_and_never_blocks_the_solver() {
         .arg(d.join("run.mcap"))
         .args(["--shm", "--shm-prefix", &p, "--shm-buffer", "2"])
         .stderr(Stdio::piped());
-    for o in SHORT {
+    // long enough (≈ 200 steps) that the consumer's first look comes well before the end
+    for o in [
+        "particles.spacing=0.02",
+        "time.end=1.0",
+        "output.snapshots=[]",
+    ] {
         run.args(["--set", o]);
     }
     let mut run = run.spawn().unwrap();
@@ -601,8 +606,8 @@ fn a_stalled_consumer_loses_the_oldest_clouds_and_never_blocks_the_solver() {
     let err = finish(run);
     let want = recorded_clouds(&d.join("run.mcap"));
     assert!(
-        want.len() > 10 && first < 5,
-        "first cloud {first} of {}",
+        first + 2 < want.len() as u64,
+        "the first look came only at cloud {first} of {}",
         want.len()
     );
     assert!(
@@ -657,4 +662,39 @@ fn the_loaned_memory_grows_with_the_particle_count() {
     let steps = |c: &[Cloud]| c.iter().map(|c| (c.step, c.p.len())).collect::<Vec<_>>();
     assert_eq!(steps(&got.clouds), steps(&sent));
     assert!(got.clouds == sent, "a grown cloud arrived damaged");
+}
+
+#[test]
+fn a_consumer_that_looks_only_after_a_short_stream_ended_still_gets_it() {
+    use isph_r::particles::{Kind, Particles};
+    use isph_r::shm::ShmPublisher;
+    use isph_r::shm::publisher::LINGER;
+    let scene = isph_r::case::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join(CASE), &[]).unwrap();
+    let names = ServiceNames::new(&prefix("late_look")).unwrap();
+    // subscribed before the publisher exists, but busy elsewhere while the stream runs
+    let c = Consumer::connect(&names, &options()).unwrap();
+    let mut ps = Particles::default();
+    for i in 0..100 {
+        ps.push(Kind::Fluid, [i as f64, 0.0], 1.0, [0.0; 2], i);
+    }
+    let n2 = names.clone();
+    let publisher = std::thread::spawn(move || {
+        let mut p = ShmPublisher::create(&n2, &scene, options(), 100).unwrap();
+        for step in 1..=3 {
+            let f = Frame {
+                step,
+                time: step as f64,
+                ..Frame::default()
+            };
+            p.publish(&f, Some(&ps)).unwrap();
+        }
+        p.close().unwrap() // END, then the ports stay open for LINGER
+    });
+    // the stream is over (3 frames take well under a millisecond); only now does it look
+    std::thread::sleep(LINGER / 3);
+    let got = consume(&c, Duration::from_secs(5), None);
+    assert_eq!(publisher.join().unwrap().clouds, 3);
+    assert!(got.ended);
+    let steps: Vec<u64> = got.clouds.iter().map(|c| c.step).collect();
+    assert_eq!(steps, [1, 2, 3]);
 }

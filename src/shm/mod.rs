@@ -48,6 +48,11 @@
 //!   the solver fail with an error that says so. Consumers that only *open* (poll until the
 //!   service exists) need no settings at all.
 //! * One publisher per prefix: a second solver on the same prefix is refused.
+//! * A consumer connects to a publisher that appeared only when it next looks for samples
+//!   ([`Consumer::wait`] does); from then on, what was queued for it stays readable after the
+//!   publisher has gone. So that a consumer slow to look still gets a short stream, the
+//!   publisher keeps its ports open [`publisher::LINGER`] (0.5 s) after the end event when
+//!   anyone subscribes (`run` does it while it writes its other outputs).
 //!
 //! # Front ends
 //!

@@ -19,6 +19,13 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use std::time::{Duration, Instant};
 
+/// How long [`ShmPublisher::close`] keeps the ports open after the end event when anyone
+/// subscribes. An iceoryx2 subscriber connects to a new publisher only when it next looks for
+/// samples; samples queued for it survive the publisher once it has, but a stream that starts
+/// and ends before the consumer looks even once (a short replay, a consumer descheduled on a
+/// busy machine) would be lost to it. The end is therefore held back this long, never more.
+pub const LINGER: Duration = Duration::from_millis(500);
+
 /// What a publisher sent.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PublishStats {
@@ -196,9 +203,15 @@ impl ShmPublisher {
             .map_err(|e| ShmError::service(&self.names.events(), "notify", e))
     }
 
-    /// Tells the consumers the stream has ended ([`EVENT_END`]) and closes the ports.
+    /// Tells the consumers the stream has ended ([`EVENT_END`]) and closes the ports, after
+    /// [`LINGER`] when there are consumers (see there).
     pub fn close(self) -> Result<PublishStats, ShmError> {
         self.notify(EVENT_END)?;
+        let subscribers = self._services.0.dynamic_config().number_of_subscribers()
+            + self._services.1.dynamic_config().number_of_subscribers();
+        if subscribers > 0 {
+            std::thread::sleep(LINGER);
+        }
         Ok(self.stats)
     }
 }
