@@ -1,5 +1,5 @@
-//! The `isph-r` command line: run a case (optionally recording it to MCAP), check a case,
-//! inspect and replay a recording, package a case as an FMU.
+//! The `isph-r` command line: run a case (optionally recording it to MCAP and publishing it
+//! over shared memory), check a case, inspect and replay a recording, package a case as an FMU.
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -8,6 +8,7 @@ use isph_r::case;
 use isph_r::output::RunRecorder;
 use isph_r::particles::Kind;
 use isph_r::record::{self, McapRecorder, RecordOptions, ReplayOptions};
+use isph_r::shm::{ServiceNames, ShmArgs, ShmPublisher};
 use isph_r::sink::{CsvPlots, Frame, Sink};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -48,6 +49,8 @@ enum Command {
         #[arg(long, value_name = "N", default_value_t = 1,
               value_parser = clap::value_parser!(u64).range(1..))]
         record_particles_every: u64,
+        #[command(flatten)]
+        shm: ShmArgs,
     },
     /// Show a recording's topics, types, message counts, time range and case metadata.
     Inspect {
@@ -70,6 +73,8 @@ enum Command {
         /// Only these topics, comma-separated (default: all).
         #[arg(long, value_delimiter = ',', value_name = "TOPIC,...")]
         topics: Vec<String>,
+        #[command(flatten)]
+        shm: ShmArgs,
     },
     /// Validate a case without running it; print the resolved case and the step's stages.
     Check {
@@ -129,6 +134,7 @@ fn main() -> ExitCode {
             quiet,
             record,
             record_particles_every,
+            shm,
         } => run(
             case,
             out,
@@ -143,6 +149,7 @@ fn main() -> ExitCode {
                     },
                 )
             }),
+            shm,
         ),
         Command::Inspect { file } => match record::inspect(&file) {
             Ok(r) => {
@@ -160,7 +167,8 @@ fn main() -> ExitCode {
             rate,
             fast,
             topics,
-        } => replay(file, out, if fast { 0.0 } else { rate }, topics),
+            shm,
+        } => replay(file, out, if fast { 0.0 } else { rate }, topics, shm),
         Command::Fmu {
             case,
             output,
@@ -180,7 +188,20 @@ fn parse_rate(s: &str) -> Result<f64, String> {
     }
 }
 
-fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -> ExitCode {
+fn replay(
+    file: PathBuf,
+    out: Option<PathBuf>,
+    rate: f64,
+    topics: Vec<String>,
+    shm: ShmArgs,
+) -> ExitCode {
+    let shm = match shm.target(ServiceNames::default()) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let mut dir = None;
     let opts = ReplayOptions { rate, topics };
     let result = record::replay(&file, &opts, |scene| {
@@ -191,9 +212,16 @@ fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -
             scene.name,
             d.display()
         );
+        let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
+        if let Some((names, opts)) = &shm {
+            let p = ShmPublisher::create(names, &scene, *opts, 0)?;
+            eprintln!("publishing on shared memory: {}particles", names.prefix());
+            sinks.push(Box::new(p));
+        }
         let sink = CsvPlots::create(&d, scene).map_err(|e| format!("{}: {e}", d.display()))?;
         dir = Some(d);
-        Ok(vec![Box::new(sink) as Box<dyn Sink>])
+        sinks.push(Box::new(sink));
+        Ok(sinks)
     });
     match result {
         Ok(n) => {
@@ -230,9 +258,17 @@ fn run(
     set: Vec<String>,
     quiet: bool,
     record: Option<(PathBuf, RecordOptions)>,
+    shm: ShmArgs,
 ) -> ExitCode {
     // from the start, so that a signal during the set-up also ends the run cleanly
     let signal = stop_on_signals();
+    let shm = match shm.target(ServiceNames::default()) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let scene = match case::load(&case_path, &set) {
         Ok(s) => s,
         Err(e) => {
@@ -272,6 +308,25 @@ fn run(
         },
         None => None,
     };
+    let mut shm = match &shm {
+        Some((names, opts)) => {
+            match ShmPublisher::create(names, sim.scene(), *opts, sim.particles().len()) {
+                Ok(p) => {
+                    eprintln!(
+                        "publishing on shared memory: {0}particles, {0}sensors, {0}events",
+                        names.prefix()
+                    );
+                    Some(p)
+                }
+                Err(e) => {
+                    eprintln!("cannot publish on shared memory: {e}");
+                    return ExitCode::from(1);
+                }
+            }
+        }
+        None => None,
+    };
+    let mut shm_error = None;
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -304,11 +359,23 @@ fn run(
             if let Err(e) = rec.record(&r) {
                 io_error.get_or_insert(e);
             }
-            if let Some(m) = mcap.as_mut().filter(|_| record_error.is_none()) {
-                let f = Frame::from_step(&sim, &r, m.wants_particles(r.step), 0);
-                if let Err(e) = m.frame(&f) {
+            let mcap_on = mcap.as_ref().filter(|_| record_error.is_none());
+            let shm_on = shm.is_some() && shm_error.is_none();
+            if mcap_on.is_some() || shm_on {
+                // the cloud message only for the recorder: shm writes it from the arrays
+                let cloud = mcap_on.is_some_and(|m| m.wants_particles(r.step));
+                let f = Frame::from_step(&sim, &r, cloud, 0);
+                if let Some(m) = mcap.as_mut().filter(|_| record_error.is_none())
+                    && let Err(e) = m.frame(&f)
+                {
                     eprintln!("error recording: {e}; recording stops here");
                     record_error = Some(e);
+                }
+                if let Some(p) = shm.as_mut().filter(|_| shm_on)
+                    && let Err(e) = p.publish(&f, Some(sim.particles()))
+                {
+                    eprintln!("error publishing on shared memory: {e}; publishing stops here");
+                    shm_error = Some(e);
                 }
             }
             let frac = sim.time() / end;
@@ -359,6 +426,12 @@ fn run(
             Err(e) => eprintln!("error finishing the recording: {e}"),
         }
     }
+    // the end of the stream lingers a moment for late consumers (shm::publisher::LINGER):
+    // in the background, while the outputs are finished
+    let shm_closing = shm.take().map(|p| {
+        let names = p.names().clone();
+        (names, std::thread::spawn(move || p.close()))
+    });
     let error = result
         .as_ref()
         .err()
@@ -409,9 +482,27 @@ fn run(
         }
         Err(e) => eprintln!("error writing results: {e}"),
     }
+    if let Some((names, closing)) = shm_closing {
+        match closing
+            .join()
+            .expect("the shared-memory publisher panicked")
+        {
+            Ok(s) => eprintln!(
+                "published {} clouds and {} sensor samples on {}particles ({:.1} µs per frame)",
+                s.clouds,
+                s.sensor_samples,
+                names.prefix(),
+                s.busy.as_secs_f64() * 1e6 / s.frames.max(1) as f64
+            ),
+            Err(e) => {
+                eprintln!("error ending the shared-memory stream: {e}");
+                shm_error.get_or_insert(e);
+            }
+        }
+    }
     if let Some(sig) = interrupted {
         ExitCode::from(128 + sig as u8)
-    } else if result.is_err() || record_error.is_some() {
+    } else if result.is_err() || record_error.is_some() || shm_error.is_some() {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
