@@ -5,7 +5,7 @@
 //! The physics core ([`solver`], [`particles`], [`kernel`], [`neighbors`], [`geometry`],
 //! [`sensors`]) does no I/O; the front ends and outputs sit at the edge: every output is a
 //! [`sink::Sink`] fed one [`sink::Frame`] per step ([`output`], [`record`]), and [`msgs`] holds
-//! the ROS 2 messages they carry.
+//! the ROS 2 messages they carry; [`ros2`] is the ROS 2 node (the piston input, the topics).
 
 pub mod case;
 pub mod geometry;
@@ -16,6 +16,7 @@ pub mod output;
 pub mod particles;
 pub mod plot;
 pub mod record;
+pub mod ros2;
 pub mod sensors;
 pub mod simulation;
 pub mod sink;

@@ -1,5 +1,5 @@
 //! The `isph-r` command line: run a case (optionally recording it to MCAP), check a case,
-//! inspect and replay a recording.
+//! inspect and replay a recording, run the ROS 2 node.
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -70,7 +70,13 @@ enum Command {
         /// Only these topics, comma-separated (default: all).
         #[arg(long, value_delimiter = ',', value_name = "TOPIC,...")]
         topics: Vec<String>,
+        #[command(flatten)]
+        ros2: isph_r::ros2::ReplayPublish,
     },
+    /// Run a case as a ROS 2 node: piston commands in on /wavemaker/piston; particles,
+    /// pressure, wave gauges, status and /clock out every step. DDS stays on loopback unless
+    /// ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET.
+    Node(isph_r::ros2::NodeArgs),
     /// Validate a case without running it; print the resolved case and the step's stages.
     Check {
         case: PathBuf,
@@ -142,7 +148,9 @@ fn main() -> ExitCode {
             rate,
             fast,
             topics,
-        } => replay(file, out, if fast { 0.0 } else { rate }, topics),
+            ros2,
+        } => replay(file, out, if fast { 0.0 } else { rate }, topics, ros2),
+        Command::Node(args) => isph_r::ros2::run_node(args),
     }
 }
 
@@ -155,7 +163,13 @@ fn parse_rate(s: &str) -> Result<f64, String> {
     }
 }
 
-fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -> ExitCode {
+fn replay(
+    file: PathBuf,
+    out: Option<PathBuf>,
+    rate: f64,
+    topics: Vec<String>,
+    ros2: isph_r::ros2::ReplayPublish,
+) -> ExitCode {
     let mut dir = None;
     let opts = ReplayOptions { rate, topics };
     let result = record::replay(&file, &opts, |scene| {
@@ -168,7 +182,11 @@ fn replay(file: PathBuf, out: Option<PathBuf>, rate: f64, topics: Vec<String>) -
         );
         let sink = CsvPlots::create(&d, scene).map_err(|e| format!("{}: {e}", d.display()))?;
         dir = Some(d);
-        Ok(vec![Box::new(sink) as Box<dyn Sink>])
+        let mut sinks = vec![Box::new(sink) as Box<dyn Sink>];
+        if ros2.ros2 {
+            sinks.push(Box::new(ros2.publisher().map_err(|e| e.to_string())?));
+        }
+        Ok(sinks)
     });
     match result {
         Ok(n) => {

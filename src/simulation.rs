@@ -221,6 +221,19 @@ impl Simulation {
         v
     }
 
+    /// The time the next [`step_towards`](Self::step_towards)`(t_target)` would end at, without
+    /// taking it (the same time-step rule). A front end that must not let the run pass an
+    /// input's horizon (the ROS 2 node in lockstep) asks this before stepping, so its steps
+    /// are the ones an unconstrained run takes.
+    pub fn next_step_end(&self, t_target: f64) -> f64 {
+        let (dt, dt_limit) = time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
+        if dt_limit == DtLimit::Target {
+            t_target
+        } else {
+            self.t + dt
+        }
+    }
+
     /// Takes one step, no further than `t_target`. On failure the state is rolled back to
     /// the start of the step.
     pub fn step_towards(&mut self, t_target: f64) -> Result<StepReport, StepError> {
