@@ -238,7 +238,7 @@ fn start_node(a: &Args, k: usize) -> Child {
         .args(["--wait-subscribers", "1", "--lockstep-timeout", "20"])
         .args(["--particles-every", "1000000"])
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(Stdio::inherit())
         .spawn()
         .unwrap_or_else(|e| {
             eprintln!("cannot start {}: {e}", a.isph_r.display());

@@ -225,7 +225,8 @@ fn lockstep_cyclonedds_peer_gets_the_pressure_history_of_run() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    let reference = pressures(&frames(&dir.join("run.mcap")));
+    let run_frames = frames(&dir.join("run.mcap"));
+    let reference = pressures(&run_frames);
     assert!(reference.len() > 100, "{} steps", reference.len());
 
     let script = r#"
@@ -269,7 +270,8 @@ done
     let doc2 = json(&dir, "peer2.json");
     let got1 = peer_pressures(&doc1);
     let got2 = peer_pressures(&doc2);
-    let node1 = sorted(pressures(&frames(&dir.join("node1.mcap"))));
+    let node1_frames = frames(&dir.join("node1.mcap"));
+    let node1 = sorted(pressures(&node1_frames));
     let node2 = sorted(pressures(&frames(&dir.join("node2.mcap"))));
     // transport: every message, the very values the node recorded
     assert_eq!(got1.len(), node1.len(), "messages lost on the way");
@@ -298,10 +300,18 @@ done
             }
         }
     }
+    // the cause: the piston on Hermite segments between 5 ms samples instead of the law
+    let piston_error = node1_frames
+        .iter()
+        .zip(&run_frames)
+        .filter_map(|(a, b)| {
+            Some((a.piston.as_ref()?.position - b.piston.as_ref()?.position).abs())
+        })
+        .fold(0.0_f64, f64::max);
     // ρ g d = 1000 · 9.81 · 0.25 Pa: the bed's hydrostatic pressure
     let scale = 1000.0 * 9.81 * 0.25;
     eprintln!(
-        "lockstep vs run: {} steps, max |Δp| = {worst:.3e} Pa ({:.2e} of ρgd) at t = {worst_at:.4} s, max |Δt| of stamps {max_dt:.1e} s; peer got {} messages in {:.2} s ({:.0}/s), {} clouds ({:.0}/s)",
+        "lockstep vs run: {} steps, max |Δx| of the piston {piston_error:.2e} m, max |Δp| = {worst:.3e} Pa ({:.2e} of ρgd) at t = {worst_at:.4} s, max |Δt| of stamps {max_dt:.1e} s; peer got {} messages in {:.2} s ({:.0}/s), {} clouds ({:.0}/s)",
         got1.len(),
         worst / scale,
         doc1["messages"],
