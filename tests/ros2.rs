@@ -321,10 +321,18 @@ done
         doc1["clouds_per_second"].as_f64().unwrap_or(0.0),
     );
     assert!(max_dt <= 1e-9, "stamps differ by {max_dt} s");
+    // Hermite between exact samples: 4e-9 m measured at 20 ms, error ∝ Δc⁴ → ~2e-11 m at 5 ms
     assert!(
-        worst <= 1e-3 * scale,
-        "max |Δp| = {worst} Pa at t = {worst_at} s exceeds 1e-3 ρgd = {} Pa",
-        1e-3 * scale
+        piston_error <= 1e-9,
+        "piston off the law by {piston_error} m"
+    );
+    // The pressure solve stops at a relative residual of 1e-8 (the case's default), so inputs
+    // that differ at round-off (Python's Goring solution against Rust's, 5e-16 m) move the
+    // pressures by up to about 1e-8 |p|; 1e-6 ρgd leaves a factor 100 for growth over the run.
+    assert!(
+        worst <= 1e-6 * scale,
+        "max |Δp| = {worst} Pa at t = {worst_at} s exceeds 1e-6 ρgd = {} Pa",
+        1e-6 * scale
     );
     // the clouds: best effort, so some may be dropped, but they came and they are the tank
     let clouds = doc1["particles"].as_array().expect("clouds");
