@@ -151,8 +151,8 @@ fn frames(path: &Path) -> Vec<Frame> {
         Ok(vec![Box::new(sink) as Box<dyn Sink>])
     })
     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let out = v.lock().unwrap().clone();
-    out
+    let frames = v.lock().unwrap();
+    frames.clone()
 }
 
 fn pressures(f: &[Frame]) -> Vec<(f64, Vec<(String, f64)>)> {
