@@ -21,11 +21,13 @@
 
 use clap::Parser;
 use isph_r::case::{self, PistonMotionSpec, SensorKind};
-use isph_r::msgs::{PistonCommand, PressureSensorArray, SolverStatus, Time, WaveGaugeArray};
+use isph_r::msgs::{Clock, PistonCommand, PressureSensorArray, SolverStatus, Time, WaveGaugeArray};
 use isph_r::ros2::{
-    RosNode, TOPIC_PISTON_COMMAND, TOPIC_PRESSURE, TOPIC_STATUS, TOPIC_WAVE_GAUGES, reliable_qos,
+    RosNode, TOPIC_CLOCK, TOPIC_PISTON_COMMAND, TOPIC_PRESSURE, TOPIC_STATUS, TOPIC_WAVE_GAUGES,
+    reliable_qos,
 };
 use isph_r::wavemaker::{Goring1978, PistonMotion};
+use ros2_client::{Publisher, Subscription};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -102,24 +104,6 @@ fn main() {
     let g = scene.fluid.gravity[1].abs();
     let mut h = a.height.unwrap_or(height);
 
-    let mut node = RosNode::new("crest_controller", "/").unwrap_or_else(|e| {
-        eprintln!("{e}");
-        std::process::exit(1)
-    });
-    let qos = reliable_qos(1000);
-    let cmd = node
-        .publisher::<PistonCommand>(TOPIC_PISTON_COMMAND, qos.clone())
-        .expect("piston publisher");
-    let status = node
-        .subscription::<SolverStatus>(TOPIC_STATUS, qos.clone())
-        .expect("status subscription");
-    let gauges = node
-        .subscription::<WaveGaugeArray>(TOPIC_WAVE_GAUGES, qos.clone())
-        .expect("gauge subscription");
-    let pressure = node
-        .subscription::<PressureSensorArray>(TOPIC_PRESSURE, qos)
-        .expect("pressure subscription");
-
     let mut runs: Vec<RunResult> = Vec::new();
     let mut reached = false;
     for k in 1..=a.max_runs {
@@ -130,7 +114,11 @@ fn main() {
                 break;
             }
         };
-        let mut child = start_node(&a, k);
+        // each run in its own namespace, with fresh endpoints on both sides: a match left over
+        // from the previous run's node cannot pass for the new one
+        let ns = format!("/run{k}");
+        let (node, cmd, status, gauges, pressure, clock) = endpoints(&ns);
+        let mut child = start_node(&a, k, &ns);
         // the node's subscription must be there before the first command goes out
         let t0 = Instant::now();
         while cmd.get_subscription_count(node.node()) == 0 {
@@ -175,6 +163,7 @@ fn main() {
                 news = true;
             }
             while let Ok(Some(_)) = pressure.take() {}
+            while let Ok(Some(_)) = clock.take() {}
             if news {
                 last_news = Instant::now();
             } else {
@@ -204,11 +193,6 @@ fn main() {
         }
         // proportional correction of H, kept to a sane solitary wave (H/d within [0.04, 0.6])
         h = (h * a.target / crest.max(1e-6)).clamp(0.04 * depth, 0.6 * depth);
-        // nothing of this run may leak into the next
-        std::thread::sleep(Duration::from_millis(200));
-        while let Ok(Some(_)) = status.take() {}
-        while let Ok(Some(_)) = gauges.take() {}
-        while let Ok(Some(_)) = pressure.take() {}
     }
     let runs_json: Vec<String> = runs
         .iter()
@@ -228,10 +212,47 @@ fn main() {
     std::process::exit(if reached { 0 } else { 1 });
 }
 
-fn start_node(a: &Args, k: usize) -> Child {
+type Endpoints = (
+    RosNode,
+    Publisher<PistonCommand>,
+    Subscription<SolverStatus>,
+    Subscription<WaveGaugeArray>,
+    Subscription<PressureSensorArray>,
+    Subscription<Clock>,
+);
+
+/// The controller's node in namespace `ns`: the piston publisher and the subscriptions to
+/// the status and the gauges, and (so that the node's `--wait-subscribers` sees us on all its
+/// history topics) the pressure and the clock.
+fn endpoints(ns: &str) -> Endpoints {
+    let mut node = RosNode::new("crest_controller", ns).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(1)
+    });
+    let qos = reliable_qos(1000);
+    let cmd = node
+        .publisher::<PistonCommand>(TOPIC_PISTON_COMMAND, qos.clone())
+        .expect("piston publisher");
+    let status = node
+        .subscription::<SolverStatus>(TOPIC_STATUS, qos.clone())
+        .expect("status subscription");
+    let gauges = node
+        .subscription::<WaveGaugeArray>(TOPIC_WAVE_GAUGES, qos.clone())
+        .expect("gauge subscription");
+    let pressure = node
+        .subscription::<PressureSensorArray>(TOPIC_PRESSURE, qos.clone())
+        .expect("pressure subscription");
+    let clock = node
+        .subscription::<Clock>(TOPIC_CLOCK, qos)
+        .expect("clock subscription");
+    (node, cmd, status, gauges, pressure, clock)
+}
+
+fn start_node(a: &Args, k: usize, ns: &str) -> Child {
     Command::new(&a.isph_r)
         .arg("node")
         .arg(&a.case)
+        .args(["--namespace", ns])
         .args(["--set", &format!("time.end={}", a.end)])
         .args(["--mode", "lockstep", "--piston", "topic"])
         .args(["--name", &format!("isph_run{k}")])

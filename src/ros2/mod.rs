@@ -320,26 +320,38 @@ impl RosPublisher {
         })
     }
 
-    /// Waits until `n` subscriptions have matched the pressure topic's publisher (0: no
-    /// wait), at most `timeout`.
+    /// Waits until `n` subscriptions have matched each of the reliable topics a consumer of
+    /// the history needs (`/clock`, `isph/status`, `isph/pressure`, `isph/wave_gauges`; 0: no
+    /// wait), at most `timeout`. Volatile samples published before a match are not delivered,
+    /// so this is how a subscriber started at the same time misses nothing.
     pub fn wait_for_subscribers(&self, n: usize, timeout: Duration) -> Result<(), Ros2Error> {
         if n == 0 {
             return Ok(());
         }
+        let node = &self.node.node;
         let start = Instant::now();
         loop {
-            let have = self.pressure.get_subscription_count(&self.node.node);
+            let counts = [
+                (TOPIC_CLOCK, self.clock.get_subscription_count(node)),
+                (TOPIC_STATUS, self.status.get_subscription_count(node)),
+                (TOPIC_PRESSURE, self.pressure.get_subscription_count(node)),
+                (TOPIC_WAVE_GAUGES, self.gauges.get_subscription_count(node)),
+            ];
+            let (topic, have) = counts
+                .iter()
+                .copied()
+                .min_by_key(|&(_, c)| c)
+                .expect("four topics");
             if have >= n {
                 eprintln!(
-                    "{have} subscriber(s) of {} matched after {:.2} s",
-                    qualified(self.node.namespace(), TOPIC_PRESSURE),
+                    "{n} subscriber(s) matched on /clock, status, pressure and wave_gauges after {:.2} s",
                     start.elapsed().as_secs_f64()
                 );
                 return Ok(());
             }
             if start.elapsed() >= timeout {
                 return Err(Ros2Error::NoSubscribers {
-                    topic: qualified(self.node.namespace(), TOPIC_PRESSURE),
+                    topic: qualified(self.node.namespace(), topic),
                     want: n,
                     have,
                     waited: start.elapsed().as_secs_f64(),

@@ -98,7 +98,8 @@ pub struct NodeArgs {
     #[arg(long, default_value_t = 1, value_name = "N",
           value_parser = clap::value_parser!(u64).range(1..))]
     pub particles_every: u64,
-    /// Before the first step, wait for this many subscribers of isph/pressure.
+    /// Before the first step, wait for this many subscribers on each of /clock, isph/status,
+    /// isph/pressure and isph/wave_gauges.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub wait_subscribers: usize,
     /// How long to wait for them, s.
@@ -125,7 +126,8 @@ pub struct ReplayPublish {
     /// Namespace of the replaying node.
     #[arg(long = "ros2-namespace", default_value = "/")]
     pub namespace: String,
-    /// Before the first message, wait for this many subscribers of isph/pressure.
+    /// Before the first message, wait for this many subscribers on each of /clock,
+    /// isph/status, isph/pressure and isph/wave_gauges.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub wait_subscribers: usize,
     /// How long to wait for them, s.
