@@ -556,8 +556,8 @@ fn crest_controller_example_reaches_its_target() {
 }
 
 /// The node on a clean stop: lockstep without commands times out with a clear error (exit 3);
-/// SIGINT ends a free run (exit 130); both publish a final status and leave a complete
-/// recording.
+/// SIGINT ends a realtime run (exit 130) with a final status a subscriber receives; both leave
+/// a complete recording. `--mode lockstep` without `--piston topic` is refused (exit 2).
 #[test]
 fn lockstep_timeout_and_sigint_stop_cleanly() {
     let dir = tmp("stop");
@@ -566,17 +566,29 @@ fn lockstep_timeout_and_sigint_stop_cleanly() {
 "$BIN" node "$CASE" --mode lockstep --piston topic --lockstep-timeout 1 --record timeout.mcap \
     2> timeout.err
 echo $? > timeout.rc
-"$BIN" node "$CASE" --set time.end=100 --mode realtime --record sigint.mcap 2> sigint.err &
+"$BIN" node "$CASE" --set time.end=100 --mode realtime --wait-subscribers 1 --record sigint.mcap \
+    2> sigint.err &
 NODE=$!
-sleep 2
+"$PY" "$PEER" listen --end 100 --idle 3 > peer.json 2> peer.err &
+PEER_PID=$!
+sleep 3
 kill -INT $NODE
 wait $NODE; echo $? > sigint.rc
+wait $PEER_PID; echo $? > peer.rc
 "$BIN" node "$CASE" --mode lockstep 2> usage.err
 echo $? > usage.rc
 "#;
     in_netns(
         script,
-        &[("BIN", bin()), ("CASE", case.to_str().unwrap())],
+        &[
+            ("BIN", bin()),
+            ("CASE", case.to_str().unwrap()),
+            ("PY", python().to_str().unwrap()),
+            (
+                "PEER",
+                root().join("tests/python/ros2_peer.py").to_str().unwrap(),
+            ),
+        ],
         &dir,
     );
     let log = read(&dir, "timeout.err");
@@ -594,6 +606,22 @@ echo $? > usage.rc
     }
     let stopped = frames(&dir.join("sigint.mcap"));
     assert!(stopped.len() > 10, "{} frames", stopped.len());
+    // the subscriber got every step's status and then the final one, which repeats the last
+    // step's (with the final count of refused inputs)
+    assert_eq!(rc(&dir, "peer.rc"), 0, "{}", read(&dir, "peer.err"));
+    let doc = json(&dir, "peer.json");
+    let st = doc["status"].as_array().unwrap();
+    assert_eq!(
+        st.len(),
+        stopped.len() + 1,
+        "statuses: one per step and the final one"
+    );
+    let (a, b) = (&st[st.len() - 2], &st[st.len() - 1]);
+    assert_eq!(a["step"], b["step"]);
+    assert_eq!(
+        b["step"].as_u64(),
+        stopped.last().unwrap().status.as_ref().map(|s| s.step)
+    );
     let log = read(&dir, "usage.err");
     assert_eq!(rc(&dir, "usage.rc"), 2, "{log}");
     assert!(log.contains("needs --piston topic"), "{log}");
@@ -620,4 +648,52 @@ fn a_namespace_that_cannot_be_made_is_an_error_not_a_pass() {
     let links = read(&dir, "links.txt");
     assert_eq!(links.lines().count(), 1, "{links}");
     assert!(links.contains(": lo:"), "{links}");
+}
+
+/// The peer's Cyclone DDS types are the `.msg` files: every file has an IdlStruct with its
+/// fields in order, of the same types (bounded sequences included), under the ROS 2 DDS type
+/// name the node uses. (No DDS is started: the script only describes its classes.)
+#[test]
+fn the_peers_idl_types_mirror_the_msg_files() {
+    let out = Command::new(python())
+        .arg(root().join("tests/python/ros2_peer.py"))
+        .arg("types")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let doc: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let types = doc.as_array().unwrap();
+    let mut files = 0;
+    for info in isph_r::msgs::types() {
+        let (pkg, ty) = info.ros_type.split_once('/').unwrap();
+        let py = types
+            .iter()
+            .find(|t| t["type"] == info.ros_type.as_str())
+            .unwrap_or_else(|| panic!("no IdlStruct for {}", info.ros_type));
+        assert_eq!(py["dds_type"], format!("{pkg}::msg::dds_::{ty}_").as_str());
+        let path = if pkg == "isph_msgs" {
+            root().join("msgs").join(format!("{ty}.msg"))
+        } else {
+            root().join("msgs/std").join(pkg).join(format!("{ty}.msg"))
+        };
+        let text = std::fs::read_to_string(&path).unwrap();
+        let want: Vec<(String, String)> = isph_r::msgs::parse_fields(&text, pkg)
+            .into_iter()
+            .map(|f| (f.name, f.ty))
+            .collect();
+        let got: Vec<(String, String)> = py["fields"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| (f[0].as_str().unwrap().into(), f[1].as_str().unwrap().into()))
+            .collect();
+        assert_eq!(got, want, "{}", path.display());
+        files += 1;
+    }
+    assert_eq!(files, types.len());
+    assert!(files >= 12);
 }

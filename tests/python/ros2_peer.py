@@ -12,6 +12,8 @@ Modes (first argument):
            infinite velocity, a stamp going backwards, an absurd jump); record the status.
   listen   only subscribe (for `isph-r replay --ros2`) until --end is reached or --idle s pass
            without a message.
+  types    start no DDS; print the layout of the IdlStructs above (ROS type name, then each
+           field's name and ROS type), for tests/ros2.rs to compare with msgs/*.msg.
 
 Prints one JSON document on stdout: what was received.
 """
@@ -352,11 +354,49 @@ def run_listen(a):
     peer.result({})
 
 
+def ros_type_of(hint):
+    """The .msg spelling of an IdlStruct field's type: float64, uint8[], std_msgs/Header."""
+    import typing
+    from cyclonedds.idl.types import sequence as seq
+    if hint is bool:
+        return "bool"
+    if hint is str:
+        return "string"
+    if isinstance(hint, type) and issubclass(hint, IdlStruct):
+        return ros_name(hint)
+    meta = getattr(hint, "__metadata__", None)
+    if meta:
+        m = meta[0]
+        if isinstance(m, str):
+            return m
+        if isinstance(m, seq):
+            inner = ros_type_of(m.subtype)
+            return inner + ("[<=%d]" % m.max_length if m.max_length else "[]")
+    raise ValueError("unmapped type %r" % (hint,))
+
+
+def ros_name(cls):
+    pkg, _, _, ty = cls.__idl_typename__.split("::")
+    return pkg + "/" + ty.rstrip("_")
+
+
+def run_types(_a):
+    import typing
+    out = []
+    for cls in [Time, Header, Point, PointField, PointCloud2, Clock, PistonCommand, PressureSensor,
+                PressureSensorArray, WaveGauge, WaveGaugeArray, SolverStatus]:
+        hints = typing.get_type_hints(cls, include_extras=True)
+        out.append({"type": ros_name(cls), "dds_type": cls.__idl_typename__,
+                    "fields": [[name, ros_type_of(h)] for name, h in hints.items()]})
+    json.dump(out, sys.stdout)
+    sys.stdout.write("\n")
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("mode", choices=["goring", "bad", "listen"])
+    ap.add_argument("mode", choices=["goring", "bad", "listen", "types"])
     ap.add_argument("--namespace", default="/")
-    ap.add_argument("--end", type=float, required=True, help="the case's end time, s")
+    ap.add_argument("--end", type=float, default=0.0, help="the case's end time, s")
     ap.add_argument("--height", type=float, default=0.05)
     ap.add_argument("--depth", type=float, default=0.25)
     ap.add_argument("--gravity", type=float, default=9.81)
@@ -365,7 +405,7 @@ def main():
     ap.add_argument("--timeout", type=float, default=30.0)
     ap.add_argument("--idle", type=float, default=1.0)
     a = ap.parse_args()
-    {"goring": run_goring, "bad": run_bad, "listen": run_listen}[a.mode](a)
+    {"goring": run_goring, "bad": run_bad, "listen": run_listen, "types": run_types}[a.mode](a)
 
 
 if __name__ == "__main__":
