@@ -697,3 +697,22 @@ fn the_peers_idl_types_mirror_the_msg_files() {
     assert_eq!(files, types.len());
     assert!(files >= 12);
 }
+
+/// Lockstep asks the simulation where its next step will end before taking it: the answer
+/// is the step's end time exactly, a step cut short by its target included.
+#[test]
+fn next_step_end_is_where_the_step_ends() {
+    let scene = isph_r::case::load(&root().join(CASE), &[]).unwrap();
+    let mut sim = isph_r::Simulation::new(scene);
+    for k in 0..30 {
+        // every fifth step has a target inside the step
+        let target = if k % 5 == 4 {
+            sim.time() + 0.3 * 0.01
+        } else {
+            2.2
+        };
+        let predicted = sim.next_step_end(target);
+        let r = sim.step_towards(target).unwrap();
+        assert_eq!(r.time.to_bits(), predicted.to_bits(), "step {}", r.step);
+    }
+}

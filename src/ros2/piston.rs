@@ -231,18 +231,19 @@ mod tests {
     #[test]
     fn the_whole_track_is_followed_not_only_its_last_segment() {
         let mut tr = CommandTrack::new(limits(), Hold::Position);
-        // samples of x = t² (u = 2t): each segment's Hermite cubic reproduces it exactly
+        // samples of x = t²/2 (u = t): each segment's Hermite cubic reproduces it exactly
         for k in 0..=10 {
             let t = 0.1 * k as f64;
-            tr.push(c(t, t * t, 2.0 * t)).unwrap();
+            tr.push(c(t, 0.5 * t * t, t)).unwrap();
         }
         let m = tr.take_motion(0.0).unwrap();
         for t in [0.03, 0.15, 0.42, 0.77, 0.999] {
             let s = m.state(t);
-            assert!((s.x - t * t).abs() < 1e-12, "t = {t}: {s:?}");
-            assert!((s.u - 2.0 * t).abs() < 1e-10, "t = {t}: {s:?}");
+            assert!((s.x - 0.5 * t * t).abs() < 1e-12, "t = {t}: {s:?}");
+            assert!((s.u - t).abs() < 1e-10, "t = {t}: {s:?}");
+            assert!((s.a - 1.0).abs() < 1e-8, "t = {t}: {s:?}");
         }
-        assert_eq!(m.state(1.5), PistonState::rest(1.0));
+        assert_eq!(m.state(1.5), PistonState::rest(0.5));
         assert!(tr.take_motion(0.5).is_none(), "unchanged");
     }
 
@@ -251,7 +252,7 @@ mod tests {
         let mut tr = CommandTrack::new(limits(), Hold::Position);
         for k in 0..=10 {
             let t = 0.1 * k as f64;
-            tr.push(c(t, t * t, 2.0 * t)).unwrap();
+            tr.push(c(t, 0.5 * t * t, t)).unwrap();
         }
         let full = tr.clone().take_motion(0.0).unwrap();
         let pruned = tr.take_motion(0.55).unwrap();
