@@ -190,6 +190,11 @@ impl RosNode {
     pub fn new(name: &str, namespace: &str) -> Result<Self, Ros2Error> {
         let range = DiscoveryRange::from_env()?;
         let domain = domain_from_env()?;
+        if std::env::var("ROS_STATIC_PEERS").is_ok_and(|v| !v.trim().is_empty()) {
+            eprintln!(
+                "warning: ROS_STATIC_PEERS is not supported by this node and is ignored (peers are found by discovery within ROS_AUTOMATIC_DISCOVERY_RANGE)"
+            );
+        }
         if !namespace.starts_with('/')
             || namespace.contains("//")
             || !namespace
