@@ -5,7 +5,8 @@
 //! The physics core ([`solver`], [`particles`], [`kernel`], [`neighbors`], [`geometry`],
 //! [`sensors`]) does no I/O; the front ends and outputs sit at the edge: every output is a
 //! [`sink::Sink`] fed one [`sink::Frame`] per step ([`output`], [`record`]), and [`msgs`] holds
-//! the ROS 2 messages they carry; [`shm`] publishes frames over iceoryx2 shared memory.
+//! the ROS 2 messages they carry; [`shm`] publishes frames over iceoryx2 shared memory;
+//! [`ros2`] is the ROS 2 node (the piston input, the topics).
 
 pub mod case;
 pub mod fmu;
@@ -17,6 +18,7 @@ pub mod output;
 pub mod particles;
 pub mod plot;
 pub mod record;
+pub mod ros2;
 pub mod sensors;
 pub mod shm;
 pub mod simulation;

@@ -1,5 +1,6 @@
 //! The `isph-r` command line: run a case (optionally recording it to MCAP and publishing it
-//! over shared memory), check a case, inspect and replay a recording, package a case as an FMU.
+//! over shared memory), check a case, inspect and replay a recording, run the ROS 2 node,
+//! package a case as an FMU.
 
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -75,7 +76,13 @@ enum Command {
         topics: Vec<String>,
         #[command(flatten)]
         shm: ShmArgs,
+        #[command(flatten)]
+        ros2: isph_r::ros2::ReplayPublish,
     },
+    /// Run a case as a ROS 2 node: piston commands in on /wavemaker/piston; particles,
+    /// pressure, wave gauges, status and /clock out every step. DDS stays on loopback unless
+    /// ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET.
+    Node(isph_r::ros2::NodeArgs),
     /// Validate a case without running it; print the resolved case and the step's stages.
     Check {
         case: PathBuf,
@@ -168,7 +175,9 @@ fn main() -> ExitCode {
             fast,
             topics,
             shm,
-        } => replay(file, out, if fast { 0.0 } else { rate }, topics, shm),
+            ros2,
+        } => replay(file, out, if fast { 0.0 } else { rate }, topics, shm, ros2),
+        Command::Node(args) => isph_r::ros2::run_node(args),
         Command::Fmu {
             case,
             output,
@@ -194,6 +203,7 @@ fn replay(
     rate: f64,
     topics: Vec<String>,
     shm: ShmArgs,
+    ros2: isph_r::ros2::ReplayPublish,
 ) -> ExitCode {
     let shm = match shm.target(ServiceNames::default()) {
         Ok(t) => t,
@@ -221,6 +231,9 @@ fn replay(
         let sink = CsvPlots::create(&d, scene).map_err(|e| format!("{}: {e}", d.display()))?;
         dir = Some(d);
         sinks.push(Box::new(sink));
+        if ros2.ros2 {
+            sinks.push(Box::new(ros2.publisher().map_err(|e| e.to_string())?));
+        }
         Ok(sinks)
     });
     match result {
