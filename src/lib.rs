@@ -8,6 +8,7 @@
 //! the ROS 2 messages they carry.
 
 pub mod case;
+pub mod checkpoint;
 pub mod fmu;
 pub mod geometry;
 pub mod kernel;

@@ -48,6 +48,25 @@ enum Command {
         #[arg(long, value_name = "N", default_value_t = 1,
               value_parser = clap::value_parser!(u64).range(1..))]
         record_particles_every: u64,
+        /// Write OUT/checkpoint.bin every S simulated seconds (the run lands exactly on
+        /// S, 2S, …), at the end, on SIGINT/SIGTERM and, on a failed step, the last good state.
+        #[arg(long, value_name = "S", value_parser = parse_interval)]
+        checkpoint_every: Option<f64>,
+    },
+    /// Continue a run from its checkpoint file (bit-identical to the run not interrupted).
+    Resume {
+        /// The checkpoint, e.g. runs/dam_break_square/checkpoint.bin.
+        checkpoint: PathBuf,
+        /// Output directory [default: the checkpoint's directory]; its sensors.csv is
+        /// continued (rows up to the checkpoint's time kept, the rest written again).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run to this simulated time, s [default: the case's time.end].
+        #[arg(long, value_name = "T", value_parser = parse_interval)]
+        until: Option<f64>,
+        /// No progress bar (a line every 10 % instead).
+        #[arg(long)]
+        quiet: bool,
     },
     /// Show a recording's topics, types, message counts, time range and case metadata.
     Inspect {
@@ -129,6 +148,7 @@ fn main() -> ExitCode {
             quiet,
             record,
             record_particles_every,
+            checkpoint_every,
         } => run(
             case,
             out,
@@ -143,7 +163,14 @@ fn main() -> ExitCode {
                     },
                 )
             }),
+            checkpoint_every,
         ),
+        Command::Resume {
+            checkpoint,
+            out,
+            until,
+            quiet,
+        } => resume(checkpoint, out, until, quiet),
         Command::Inspect { file } => match record::inspect(&file) {
             Ok(r) => {
                 println!("{}: {r}", file.display());
@@ -176,6 +203,15 @@ fn parse_rate(s: &str) -> Result<f64, String> {
         Ok(r) if r.is_finite() && r >= 0.0 => Ok(r),
         _ => Err(format!(
             "{s}: must be a number ≥ 0 (simulated seconds per wall second; 0 = as fast as possible)"
+        )),
+    }
+}
+
+fn parse_interval(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!(
+            "{s}: must be a finite number of simulated seconds > 0"
         )),
     }
 }
@@ -230,6 +266,7 @@ fn run(
     set: Vec<String>,
     quiet: bool,
     record: Option<(PathBuf, RecordOptions)>,
+    checkpoint_every: Option<f64>,
 ) -> ExitCode {
     // from the start, so that a signal during the set-up also ends the run cleanly
     let signal = stop_on_signals();
@@ -241,27 +278,143 @@ fn run(
         }
     };
     let dir = out.unwrap_or_else(|| PathBuf::from("runs").join(&scene.name));
-    let end = scene.time.end;
-    let mut snapshots: Vec<f64> = scene.output.snapshots.clone();
-    snapshots.sort_by(f64::total_cmp);
-    let mut sim = Simulation::new(scene);
+    let sim = Simulation::new(scene);
     let ps = sim.particles();
     eprintln!(
-        "{}: {} fluid + {} wall + {} dummy particles, Δx = {} m, to t = {end} s → {}",
+        "{}: {} fluid + {} wall + {} dummy particles, Δx = {} m, to t = {} s → {}",
         sim.scene().name,
         ps.count(Kind::Fluid),
         ps.count(Kind::Wall),
         ps.count(Kind::Dummy),
         ps.dx,
+        sim.scene().time.end,
         dir.display()
     );
-    let mut rec = match RunRecorder::create(&dir, &sim) {
+    let rec = match RunRecorder::create(&dir, &sim) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("cannot write to {}: {e}", dir.display());
             return ExitCode::from(1);
         }
     };
+    drive(sim, rec, dir, quiet, record, checkpoint_every, signal)
+}
+
+fn resume(checkpoint: PathBuf, out: Option<PathBuf>, until: Option<f64>, quiet: bool) -> ExitCode {
+    let signal = stop_on_signals();
+    let refused = |e: &dyn std::fmt::Display| {
+        eprintln!("cannot resume from {}: {e}", checkpoint.display());
+        ExitCode::from(2)
+    };
+    let ck = match isph_r::checkpoint::read(&checkpoint) {
+        Ok(c) => c,
+        Err(e) => return refused(&e),
+    };
+    if let Some(t) = until
+        && t <= ck.time
+    {
+        return refused(&format!(
+            "--until {t} is not after the checkpoint's time t = {} s; give a later time",
+            ck.time
+        ));
+    }
+    let (sim, warnings) = match ck.simulation(until) {
+        Ok(s) => s,
+        Err(e) => return refused(&e),
+    };
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+    if sim.time() >= sim.scene().time.end - 1e-12 {
+        return refused(&format!(
+            "the run already reached its end, t = {} s; give a later time with --until",
+            sim.scene().time.end
+        ));
+    }
+    let dir = out.unwrap_or_else(|| match checkpoint.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    });
+    let (rec, kept) = match RunRecorder::resume(&dir, &sim, ck.time) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("cannot write to {}: {e}", dir.display());
+            return ExitCode::from(1);
+        }
+    };
+    eprintln!(
+        "{}: resuming at t = {} s (step {}) to t = {} s → {} (sensors.csv: {kept} earlier rows kept)",
+        sim.scene().name,
+        ck.time,
+        ck.step,
+        sim.scene().time.end,
+        dir.display()
+    );
+    drive(sim, rec, dir, quiet, None, ck.checkpoint_every, signal)
+}
+
+/// The step targets from the current time: snapshot times (for a fresh run also those at the
+/// current time), checkpoint times k·S (k = 1, 2, …, the same products in a run and in its
+/// resumption) and the end, each once, in order.
+fn targets(now: f64, fresh: bool, end: f64, snapshots: &[f64], every: Option<f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = snapshots
+        .iter()
+        .copied()
+        .filter(|&t| t > now || (fresh && t >= now))
+        .collect();
+    if let Some(s) = every {
+        v.extend(
+            (1..)
+                .map(|k| k as f64 * s)
+                .take_while(|&t| t < end)
+                .filter(|&t| t > now),
+        );
+    }
+    v.push(end);
+    v.retain(|&t| t <= end);
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// Steps `sim` to its case's end time, feeding the outputs; writes checkpoints when
+/// `checkpoint_every` is set.
+fn drive(
+    mut sim: Simulation,
+    mut rec: RunRecorder,
+    dir: PathBuf,
+    quiet: bool,
+    record: Option<(PathBuf, RecordOptions)>,
+    checkpoint_every: Option<f64>,
+    signal: Arc<AtomicUsize>,
+) -> ExitCode {
+    let end = sim.scene().time.end;
+    let snapshots: Vec<f64> = sim.scene().output.snapshots.clone();
+    let checkpoint_path = dir.join(isph_r::checkpoint::FILE_NAME);
+    let checkpoint = |sim: &Simulation, why: &str| match checkpoint_every {
+        None => true,
+        Some(every) => match isph_r::checkpoint::write(sim, Some(every), &checkpoint_path) {
+            Ok(_) => {
+                if why != "periodic" {
+                    eprintln!(
+                        "checkpoint ({why}) at t = {:.6} s written to {}",
+                        sim.time(),
+                        checkpoint_path.display()
+                    );
+                }
+                true
+            }
+            Err(e) => {
+                eprintln!(
+                    "error writing the checkpoint at t = {:.6} s: {e}",
+                    sim.time()
+                );
+                false
+            }
+        },
+    };
+    let mut checkpoint_failed = false;
+    let start_steps = sim.steps();
     let mut mcap = match &record {
         Some((path, opts)) => match McapRecorder::create(path, sim.scene(), *opts) {
             Ok(m) => Some(m),
@@ -287,7 +440,13 @@ fn run(
     let mut result = Ok(());
     let mut record_error = None;
     let mut interrupted = None;
-    'targets: for target in snapshots.iter().copied().chain(std::iter::once(end)) {
+    'targets: for target in targets(
+        sim.time(),
+        start_steps == 0,
+        end,
+        &snapshots,
+        checkpoint_every,
+    ) {
         while sim.time() < target - 1e-12 {
             let sig = signal.load(Ordering::Relaxed);
             if sig != 0 {
@@ -313,7 +472,7 @@ fn run(
             }
             let frac = sim.time() / end;
             bar.set_position((frac * 1000.0) as u64);
-            let sps = sim.steps() as f64 / start.elapsed().as_secs_f64();
+            let sps = (sim.steps() - start_steps) as f64 / start.elapsed().as_secs_f64();
             bar.set_message(format!(
                 "{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s",
                 sim.time(),
@@ -331,10 +490,13 @@ fn run(
                 );
             }
         }
-        if (target < end || snapshots.contains(&end))
+        if snapshots.contains(&target)
             && let Err(e) = rec.snapshot(&sim)
         {
             eprintln!("warning: snapshot at t = {target}: {e}");
+        }
+        if target < end && checkpoint_every.is_some_and(|s| target == (target / s).round() * s) {
+            checkpoint_failed |= !checkpoint(&sim, "periodic");
         }
     }
     bar.finish_and_clear();
@@ -351,6 +513,13 @@ fn run(
             sim.steps()
         );
     }
+    // the state the run stopped in: its end, the step before a signal, or the last good one
+    let why = match (&result, interrupted) {
+        (Err(_), _) => "last good state",
+        (_, Some(_)) => "interrupted",
+        _ => "end",
+    };
+    checkpoint_failed |= !checkpoint(&sim, why);
     if let Some((path, _)) = &record
         && let Some(m) = mcap.take()
     {
@@ -411,7 +580,7 @@ fn run(
     }
     if let Some(sig) = interrupted {
         ExitCode::from(128 + sig as u8)
-    } else if result.is_err() || record_error.is_some() {
+    } else if result.is_err() || record_error.is_some() || checkpoint_failed {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS

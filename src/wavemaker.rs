@@ -28,6 +28,12 @@ pub trait PistonMotion: Send + Sync + std::fmt::Debug {
     fn state(&self, t: f64) -> PistonState;
     /// Largest |velocity| over the motion (for time-step limits), m/s.
     fn max_speed(&self) -> f64;
+    /// Whether the motion is fed from outside while the run goes (a ROS 2 topic, an FMU
+    /// input) rather than being the case's own law, a pure function of time; such a motion
+    /// cannot be rebuilt from the case, so a checkpoint refuses it (`crate::checkpoint`).
+    fn is_external(&self) -> bool {
+        false
+    }
 }
 
 impl<M: PistonMotion + ?Sized> PistonMotion for Box<M> {
@@ -37,6 +43,9 @@ impl<M: PistonMotion + ?Sized> PistonMotion for Box<M> {
     fn max_speed(&self) -> f64 {
         (**self).max_speed()
     }
+    fn is_external(&self) -> bool {
+        (**self).is_external()
+    }
 }
 
 impl<M: PistonMotion + ?Sized> PistonMotion for Arc<M> {
@@ -45,6 +54,9 @@ impl<M: PistonMotion + ?Sized> PistonMotion for Arc<M> {
     }
     fn max_speed(&self) -> f64 {
         (**self).max_speed()
+    }
+    fn is_external(&self) -> bool {
+        (**self).is_external()
     }
 }
 

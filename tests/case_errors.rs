@@ -458,3 +458,15 @@ fn resolved_toml_round_trips() {
         );
     }
 }
+
+/// Found by fuzzing (tests/fuzz_case.rs): an empty table header gave a problem with an empty
+/// path; it names the line instead.
+#[test]
+fn an_empty_table_header_names_its_line() {
+    for text in ["[]", "name = \"x\"\n[]\n", "[[]]"] {
+        let e = err(text, &[]);
+        let p = &e.problems[0];
+        assert!(p.path.starts_with("line "), "{text:?}: {p:?}");
+        assert!(p.allowed.contains("valid TOML"), "{text:?}: {p:?}");
+    }
+}

@@ -173,7 +173,16 @@ fn key_at_line(text: &str, line_no: usize) -> Option<(String, String)> {
             continue;
         };
         if n == line_no {
-            return Some((name, l.to_owned()));
+            // an empty header (`[]`, found by fuzzing) names no table: say the line
+            let at = if name
+                .trim_matches(|c| c == '[' || c == ']' || c == '0')
+                .is_empty()
+            {
+                format!("line {}", n + 1)
+            } else {
+                name
+            };
+            return Some((at, l.to_owned()));
         }
         header = name;
     }

@@ -23,6 +23,8 @@ pub struct RunRecorder {
     pub series: Vec<Vec<(f64, f64)>>,
     rows_since_flush: usize,
     stats: Stats,
+    /// The time a resumed run continued from (None for a run from t = 0).
+    resumed_from: Option<f64>,
 }
 
 #[derive(Debug, Default, Clone, Serialize)]
@@ -65,7 +67,54 @@ impl RunRecorder {
                 dt_min: f64::INFINITY,
                 ..Default::default()
             },
+            resumed_from: None,
         })
+    }
+
+    /// Continues the outputs of a run resumed at time `t` in `dir`. When `dir/sensors.csv` is
+    /// there with the same columns, its rows up to `t` are kept (those an interrupted run wrote
+    /// after its checkpoint are dropped, since the resumed run writes them again) and the new
+    /// rows follow, so the file ends as the run's would have without the interruption; the
+    /// kept rows also go into the plots. Otherwise `sensors.csv` is a new file with the
+    /// header and the rows after `t`. Returns the recorder and the number of rows kept.
+    pub fn resume(dir: &Path, sim: &Simulation, t: f64) -> std::io::Result<(Self, usize)> {
+        let path = dir.join("sensors.csv");
+        let old = std::fs::read_to_string(&path).ok();
+        let mut rec = Self::create(dir, sim)?;
+        rec.resumed_from = Some(t);
+        let header = std::iter::once("time".to_owned())
+            .chain(rec.names.iter().cloned())
+            .collect::<Vec<_>>()
+            .join(",");
+        let mut kept = 0;
+        let mut lines = old.as_deref().unwrap_or("").lines();
+        if old.is_some() && lines.next() == Some(header.as_str()) {
+            // rows carry the time to 9 decimals: compare in that precision
+            let until: f64 = format!("{t:.9}").parse().unwrap_or(t);
+            for line in lines {
+                let mut cells = line.split(',');
+                let Some(Ok(time)) = cells.next().map(str::parse::<f64>) else {
+                    break;
+                };
+                if time > until {
+                    break;
+                }
+                let readings: Vec<Option<f64>> =
+                    cells.map(|c| c.trim().parse::<f64>().ok()).collect();
+                if readings.len() != rec.names.len() {
+                    break;
+                }
+                writeln!(rec.csv, "{line}")?;
+                for (k, v) in readings.iter().enumerate() {
+                    if let Some(v) = v {
+                        rec.series[k].push((time, *v));
+                    }
+                }
+                kept += 1;
+            }
+            rec.csv.flush()?;
+        }
+        Ok((rec, kept))
     }
 
     pub fn dir(&self) -> &Path {
@@ -191,6 +240,7 @@ impl RunRecorder {
         let summary = Summary {
             case: scene.name.clone(),
             error,
+            resumed_from: self.resumed_from,
             particles: Counts {
                 fluid: ps.count(Kind::Fluid),
                 wall: ps.count(Kind::Wall),
@@ -308,6 +358,10 @@ pub struct Summary {
     pub case: String,
     /// Set when the run stopped on a failed step.
     pub error: Option<String>,
+    /// For a resumed run, the checkpoint's time, s: the steps, wall time and solver figures
+    /// below cover the run since then.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed_from: Option<f64>,
     pub particles: Counts,
     pub steps: u64,
     pub simulated_time: f64,

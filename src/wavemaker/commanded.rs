@@ -159,6 +159,9 @@ fn hermite(a: Command, b: Command, t: f64) -> PistonState {
 }
 
 impl PistonMotion for Commanded {
+    fn is_external(&self) -> bool {
+        true
+    }
     fn state(&self, t: f64) -> PistonState {
         let (Some(prev), Some(last)) = (self.prev, self.last) else {
             return PistonState::rest(0.0);
