@@ -319,3 +319,121 @@ fn run_checkpoint_and_resume_through_the_command_line() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// SIGINT writes the state after the last whole step; resumed, the run ends exactly as the
+/// one never interrupted (final checkpoint and sensors.csv byte for byte). The flume as shipped
+/// (9690 particles), so the signal comes while the run is still going.
+#[test]
+fn an_interrupted_run_resumes_to_the_same_bytes() {
+    let d = scratch("sigint");
+    let (a, b) = (d.join("a"), d.join("b"));
+    let args = |out: &Path| {
+        vec![
+            "run".to_owned(),
+            "cases/solitary_flume.toml".into(),
+            "--quiet".into(),
+            "--out".into(),
+            out.display().to_string(),
+            "--checkpoint-every".into(),
+            "0.1".into(),
+            "--set".into(),
+            "time.end=1.2".into(),
+            "--set".into(),
+            "output.snapshots=[]".into(),
+        ]
+    };
+    let mut child = Command::new(BIN)
+        .args(args(&b))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the first periodic checkpoint says the run is stepping
+    let t0 = std::time::Instant::now();
+    while !b.join("checkpoint.bin").exists() {
+        assert!(t0.elapsed().as_secs() < 120, "no checkpoint after 120 s");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("checkpoint (interrupted)"), "{err}");
+    let at = checkpoint::read(&b.join("checkpoint.bin")).unwrap().time;
+    assert!(at > 0.0 && at < 1.2, "interrupted at t = {at}");
+    let resumed = isph(&[
+        "resume",
+        b.join("checkpoint.bin").to_str().unwrap(),
+        "--quiet",
+    ]);
+    ok(&resumed, "resume");
+    ok(
+        &isph(&args(&a).iter().map(String::as_str).collect::<Vec<_>>()),
+        "run A",
+    );
+    for f in ["checkpoint.bin", "sensors.csv"] {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs after the interruption at t = {at} s");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A failed step writes the last good state; resumed, the run fails again at the same step
+/// (nothing of the failure leaks into the checkpoint).
+#[test]
+fn a_failed_step_leaves_the_last_good_state_as_a_checkpoint() {
+    let d = scratch("failed");
+    let out = d.join("out");
+    // the flow outgrows dt_min after a few dozen steps: "time step … below dt_min"
+    let o = isph(&[
+        "run",
+        "cases/dam_break_square.toml",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+        "--checkpoint-every",
+        "0.05",
+        "--set",
+        "particles.spacing=0.0028575",
+        "--set",
+        "time.dt_max=1e-3",
+        "--set",
+        "time.dt_min=9.9e-4",
+        "--set",
+        "output.snapshots=[]",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("checkpoint (last good state)"), "{err}");
+    let ck = checkpoint::read(&out.join("checkpoint.bin")).unwrap();
+    let failed = |e: &str| {
+        e.lines()
+            .find(|l| l.starts_with("error: step "))
+            .map(str::to_owned)
+            .unwrap_or_else(|| panic!("no failed step in {e}"))
+    };
+    let first = failed(&err);
+    assert!(
+        first.contains(&format!("step {} ", ck.step + 1)),
+        "the checkpoint (step {}) is not the step before the failure: {first}",
+        ck.step
+    );
+    let o = isph(&[
+        "resume",
+        out.join("checkpoint.bin").to_str().unwrap(),
+        "--quiet",
+        "--out",
+        d.join("again").to_str().unwrap(),
+    ]);
+    let again = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{again}");
+    assert_eq!(failed(&again), first, "the resumed run fails differently");
+    let _ = std::fs::remove_dir_all(&d);
+}
