@@ -9,6 +9,7 @@
 //! [`ros2`] is the ROS 2 node (the piston input, the topics).
 
 pub mod case;
+pub mod checkpoint;
 pub mod fmu;
 pub mod geometry;
 pub mod kernel;
