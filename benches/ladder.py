@@ -1,0 +1,360 @@
+#!/usr/bin/env python3
+"""Accuracy ladders (issue 8, part 1): what accuracy costs in wall time.
+
+Drives the release binary (`target/release/isph-r run CASE --set ...`) over particle
+spacings (each half the last) and time-step factors (`time.cfl`), keeps every run's
+`summary.json` and `sensors.csv` under `benches/results/ladder_runs/` (gitignored), and
+tabulates particles, steps, wall time, particle-steps/s and the error of each run.
+
+    python3 benches/ladder.py run [--only CASE] [--budget SECONDS]   # runs what is missing
+    python3 benches/ladder.py report                                  # table + plot
+
+`run` goes through the rungs cheapest first and skips a run whose summary exists, so it can
+be stopped and resumed; `--budget` stops starting new runs after that many seconds. `report`
+writes `benches/results/ladder.md`, `benches/results/ladder.csv` and, when matplotlib is
+importable, `benches/results/ladder.png` (error against wall time, log-log).
+
+Error definitions (the same as the tests):
+* dam_break_square (tests/dam_break.rs): Z = x_front/a, T = t sqrt(g/a); front error = max
+  |Z_sim(T - s) - Z_MM(T)| over Martin & Moyce's points with s < T <= 2, minimised over the
+  time shift s in {0, 0.05, 0.1, 0.15, 0.2} (gate opening); height error = the same for
+  eta = y_top/a at that shift. The unshifted front error is given too.
+* dam_break_wide (tests/dam_break.rs): t* = t sqrt(g/H), p* = p1/(rho g H); impact error =
+  |t*_sim - t*_exp| where t* is the first crossing of p* = 0.25 (linear interpolation);
+  plateau error = mean p* over t* in [3, 5] relative to Buchner's mean over that window.
+* solitary_slope_90: gauge error = (max eta at the 2 m gauge - max of the KdV reference)/max
+  of the reference (the crest height); run-up error = (max run-up/d - R/d of Su & Mirie
+  (1980) at H/d = 0.2, tests/data/solitary_runup.csv)/(that R/d).
+"""
+
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BIN = os.path.join(ROOT, "target", "release", "isph-r")
+RUNS = os.path.join(ROOT, "benches", "results", "ladder_runs")
+RESULTS = os.path.join(ROOT, "benches", "results")
+DATA = os.path.join(ROOT, "tests", "data")
+G = 9.81
+
+A = 0.05715  # Martin & Moyce a, m
+H_WIDE = 0.6  # Buchner H, m
+D_SOL = 0.25  # solitary still-water depth, m
+
+CFLS = [0.1, 0.2, 0.4]
+# (case, label, spacing, extra --set overrides). End times: the square dam break to its case
+# end (T = 2.6 > 2); the wide one to t* = 5.05 (the error window ends at t* = 5); the slope
+# to its full 9 s (the run-up happens after 7 s).
+LADDERS = {
+    "dam_break_square": [(f"a/{n}", A / n) for n in (10, 20, 40, 80)],
+    "dam_break_wide": [(f"H/{n}", H_WIDE / n) for n in (10, 20, 40, 80)],
+    "solitary_slope_90": [(f"d/{n}", D_SOL / n) for n in (5, 10, 20, 40)],
+}
+END = {"dam_break_square": None, "dam_break_wide": 1.25, "solitary_slope_90": None}
+# Relative cost of one run (unloaded seconds, roughly): used only to order the runs cheapest
+# first; fitted to the README's measured tables (cost ~ particles x steps ~ n^3 / cfl).
+COST0 = {"dam_break_square": 10.0 / 40**3, "dam_break_wide": 43.0 / 40**3,
+         "solitary_slope_90": 360.0 / 20**3}
+
+
+def rung_n(label):
+    return int(label.split("/")[1])
+
+
+def run_dir(case, label, cfl):
+    return os.path.join(RUNS, f"{case}_{label.replace('/', '')}_cfl{cfl}")
+
+
+def all_runs():
+    runs = []
+    for case, rungs in LADDERS.items():
+        for label, dx in rungs:
+            for cfl in CFLS:
+                cost = COST0[case] * rung_n(label) ** 3 * 0.2 / cfl
+                runs.append((cost, case, label, dx, cfl))
+    runs.sort()
+    return runs
+
+
+def cmd_run(args):
+    only = None
+    budget = math.inf
+    queue = None
+    it = iter(args)
+    for a in it:
+        if a == "--only":
+            only = next(it)
+        elif a == "--budget":
+            budget = float(next(it))
+        elif a == "--queue":
+            # CASE:SPACING:CFL,... e.g. dam_break_square:a/80:0.2 - runs in this order first
+            queue = [tuple(q.split(":")) for q in next(it).split(",")]
+    t0 = time.time()
+    runs = all_runs()
+    if queue:
+        pos = {(c, lab, str(cfl)): i for i, (_, c, lab, _, cfl) in enumerate(runs)}
+        first = [runs[pos[q]] for q in queue]
+        runs = first + [r for r in runs if r not in first]
+    for cost, case, label, dx, cfl in runs:
+        if only and case != only:
+            continue
+        out = run_dir(case, label, cfl)
+        if os.path.exists(os.path.join(out, "summary.json")):
+            continue
+        # a shared machine runs about 2x slower than the estimate
+        if time.time() - t0 + 2.0 * cost > budget:
+            print(f"budget would be exceeded: not started {case} {label} cfl {cfl} (est. {cost:.0f} s unloaded)",
+                  flush=True)
+            continue
+        sets = [f"particles.spacing={dx!r}", f"time.cfl={cfl}", "output.snapshots=[]"]
+        if END[case] is not None:
+            sets.append(f"time.end={END[case]}")
+        cmd = [BIN, "run", os.path.join(ROOT, "cases", case + ".toml"), "--out", out, "--quiet"]
+        for s in sets:
+            cmd += ["--set", s]
+        print(f"{time.strftime('%H:%M:%S')} {case} {label} cfl {cfl} (est. {cost:.0f} s)", flush=True)
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            os.makedirs(out, exist_ok=True)
+            with open(os.path.join(out, "failed.txt"), "w") as f:
+                f.write(r.stdout[-4000:] + r.stderr[-4000:])
+            print(f"  failed (rc {r.returncode}); see {out}/failed.txt", flush=True)
+
+
+# ---------------------------------------------------------------- analysis
+
+
+def read_ref(name, tcol, vcol):
+    with open(os.path.join(DATA, name)) as f:
+        rows = [line for line in f if not line.startswith("#") and line.strip()]
+    rd = csv.DictReader(rows)
+    pts = [(float(r[tcol]), float(r[vcol])) for r in rd]
+    return pts
+
+
+def read_sensors(out):
+    with open(os.path.join(out, "sensors.csv")) as f:
+        rd = csv.DictReader(f)
+        cols = {k: [] for k in rd.fieldnames}
+        for r in rd:
+            for k in cols:
+                v = r[k]
+                cols[k].append(float(v) if v not in ("", "nan", "NaN") else math.nan)
+    return cols
+
+
+def interp(series, t):
+    """Linear interpolation in a time-sorted [(t, v)]; None outside it."""
+    if not series or t < series[0][0] or t > series[-1][0]:
+        return None
+    lo, hi = 0, len(series) - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if series[mid][0] <= t:
+            lo = mid
+        else:
+            hi = mid
+    (t0, v0), (t1, v1) = series[lo], series[hi]
+    return v0 if t1 == t0 else v0 + (t - t0) * (v1 - v0) / (t1 - t0)
+
+
+def square_errors(out):
+    s = read_sensors(out)
+    tc = math.sqrt(A / G)
+    # the column starts at t = 0 with Z = 1 (the sensor's first sample is after step 1)
+    front = [(0.0, 1.0)] + [(t / tc, x / A) for t, x in zip(s["time"], s["front"])]
+    height = [(0.0, 1.0)] + [(t / tc, y / A) for t, y in zip(s["time"], s["height"])]
+    ref_f = read_ref("martin_moyce_1952_n2_1_front.csv", "T", "Z")
+    ref_h = read_ref("martin_moyce_1952_n2_1_height.csv", "tau", "eta")
+
+    def err(sim, ref, shift):
+        e = 0.0
+        for t, v in ref:
+            if shift < t <= 2.0:
+                w = interp(sim, t - shift)
+                if w is None:
+                    return math.inf
+                e = max(e, abs(w - v))
+        return e
+
+    best, shift = min((err(front, ref_f, sh), sh) for sh in (0.0, 0.05, 0.1, 0.15, 0.2))
+    return {"front (shifted)": best, "shift": shift, "front unshifted": err(front, ref_f, 0.0),
+            "height": err(height, ref_h, shift)}
+
+
+def wide_errors(out):
+    s = read_sensors(out)
+    tc = math.sqrt(H_WIDE / G)
+    ps = 1000.0 * G * H_WIDE
+    p1 = [(t / tc, p / ps) for t, p in zip(s["time"], s["p1"])]
+    exp = read_ref("buchner_2002_dam_break_pressure_p1.csv", "t_star", "p_star")
+
+    def first_above(ser):
+        for k in range(1, len(ser)):
+            if ser[k][1] > 0.25:
+                (a0, a1), (b0, b1) = ser[k - 1], ser[k]
+                return a0 + (0.25 - a1) * (b0 - a0) / (b1 - a1)
+        return math.nan
+
+    def window(ser):
+        v = [p for t, p in ser if 3.0 <= t <= 5.0]
+        return sum(v) / len(v) if v else math.nan
+
+    ts, te = first_above(p1), first_above(exp)
+    ws, we = window(p1), window(exp)
+    return {"impact": abs(ts - te), "impact t*": ts, "plateau": abs(ws / we - 1.0),
+            "plateau p*": ws}
+
+
+def solitary_errors(out):
+    s = read_sensors(out)
+    ref = read_ref("solitary_gauge_2m_h0.2.csv", "t_s", "eta_m")
+    href = max(v for _, v in ref)
+    crest = max(v for v in s["gauge_2m"] if not math.isnan(v))
+    runs = read_ref("solitary_runup.csv", "H_over_d", "R_over_d_vertical_wall")
+    r_ref = [r for h, r in runs if abs(h - 0.2) < 1e-9][0]
+    runup = max(v for v in s["runup"] if not math.isnan(v)) / D_SOL
+    return {"gauge crest": (crest - href) / href, "run-up": (runup - r_ref) / r_ref,
+            "R/d": runup, "crest m": crest}
+
+
+ERRORS = {"dam_break_square": square_errors, "dam_break_wide": wide_errors,
+          "solitary_slope_90": solitary_errors}
+# the error that goes on the plot, per case
+PLOTTED = {"dam_break_square": "front (shifted)", "dam_break_wide": "impact",
+           "solitary_slope_90": "run-up"}
+
+
+def collect():
+    rows = []
+    for _, case, label, dx, cfl in sorted(all_runs(), key=lambda r: (r[1], rung_n(r[2]), r[4])):
+        out = run_dir(case, label, cfl)
+        row = {"case": case, "spacing": label, "dx": dx, "cfl": cfl}
+        sj = os.path.join(out, "summary.json")
+        if os.path.exists(sj):
+            with open(sj) as f:
+                sm = json.load(f)
+            row.update(status="ran" if sm.get("error") is None else "error: " + str(sm["error"]),
+                       fluid=sm["particles"]["fluid"], total=sm["particles"]["total"],
+                       steps=sm["steps"], wall=sm["wall_time"],
+                       pps=sm["particle_steps_per_second"], sim_t=sm["simulated_time"])
+            try:
+                row["err"] = ERRORS[case](out)
+            except Exception as e:  # noqa: BLE001 - a broken run is reported, not hidden
+                row["err"] = None
+                row["status"] += f" (error not computed: {e})"
+        elif os.path.exists(os.path.join(out, "failed.txt")):
+            row["status"] = "failed"
+        else:
+            row["status"] = "not run"
+        rows.append(row)
+    return rows
+
+
+def fmt(v, d=3):
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "—"
+    if isinstance(v, float) and (abs(v) >= 1e4 or (v != 0 and abs(v) < 1e-3)):
+        return f"{v:.2e}"
+    return f"{v:.{d}f}"
+
+
+def cmd_report(_args):
+    rows = collect()
+    lines = ["# Accuracy ladders", "",
+             "Generated by `python3 benches/ladder.py report` from the runs under "
+             "`benches/results/ladder_runs/`. Particles: total (fluid + wall + dummy); "
+             "wall time as measured on the machine it ran on (see README for the conditions). "
+             "Error definitions: the docstring of `benches/ladder.py`.", ""]
+    heads = {
+        "dam_break_square": ["front max ΔZ (shifted)", "shift in T", "front ΔZ unshifted",
+                             "height max Δη"],
+        "dam_break_wide": ["impact \\|Δt*\\|", "impact t* (Buchner from data)",
+                           "plateau rel. error", "plateau p*"],
+        "solitary_slope_90": ["gauge crest rel. error", "run-up rel. error", "R/d", "crest m"],
+    }
+    keys = {
+        "dam_break_square": ["front (shifted)", "shift", "front unshifted", "height"],
+        "dam_break_wide": ["impact", "impact t*", "plateau", "plateau p*"],
+        "solitary_slope_90": ["gauge crest", "run-up", "R/d", "crest m"],
+    }
+    csv_rows = []
+    for case in LADDERS:
+        lines += [f"## {case}", "",
+                  "| spacing | CFL | particles (fluid / total) | steps | wall time s | "
+                  "particle-steps/s | " + " | ".join(heads[case]) + " | status |",
+                  "|" + "---|" * (7 + len(heads[case]))]
+        for r in rows:
+            if r["case"] != case:
+                continue
+            if "wall" in r:
+                e = r.get("err") or {}
+                errs = [fmt(e.get(k)) for k in keys[case]]
+                lines.append(f"| {r['spacing']} | {r['cfl']} | {r['fluid']} / {r['total']} | "
+                             f"{r['steps']} | {r['wall']:.1f} | {r['pps']:.3g} | "
+                             + " | ".join(errs) + f" | {r['status']} |")
+                csv_rows.append([case, r["spacing"], r["cfl"], r["fluid"], r["total"],
+                                 r["steps"], r["wall"], r["pps"]]
+                                + [e.get(k) for k in keys[case]])
+            else:
+                lines.append(f"| {r['spacing']} | {r['cfl']} | | | | | " + " | " * len(heads[case])
+                             + f"{r['status']} |")
+        lines.append("")
+    os.makedirs(RESULTS, exist_ok=True)
+    with open(os.path.join(RESULTS, "ladder.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    with open(os.path.join(RESULTS, "ladder.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["case", "spacing", "cfl", "fluid", "total", "steps", "wall_s", "pps",
+                    "err1", "err2", "err3", "err4"])
+        w.writerows(csv_rows)
+    print("\n".join(lines))
+    plot(rows)
+
+
+def plot(rows):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib not importable: no plot (run with benches/peers/.venv/bin/python)")
+        return
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    labels = {"dam_break_square": "square dam break: max |ΔZ| (shifted)",
+              "dam_break_wide": "wide dam break: |Δt*| of the P1 impact",
+              "solitary_slope_90": "slope 90°: |run-up error| (relative)"}
+    markers = {0.1: "o", 0.2: "s", 0.4: "^"}
+    for ax, case in zip(axes, LADDERS):
+        for cfl in CFLS:
+            pts = [(r["wall"], abs(r["err"][PLOTTED[case]]), r["spacing"]) for r in rows
+                   if r["case"] == case and r["cfl"] == cfl and "wall" in r and r.get("err")
+                   and r["err"][PLOTTED[case]] not in (None, math.inf)
+                   and not math.isnan(r["err"][PLOTTED[case]])]
+            if not pts:
+                continue
+            ax.loglog([p[0] for p in pts], [max(p[1], 1e-4) for p in pts], "-" + markers[cfl],
+                      label=f"CFL {cfl}")
+            for x, y, lab in pts:
+                ax.annotate(lab, (x, max(y, 1e-4)), fontsize=7, textcoords="offset points",
+                            xytext=(3, 3))
+        ax.set_xlabel("wall time, s")
+        ax.set_ylabel("error")
+        ax.set_title(labels[case], fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(RESULTS, "ladder.png"), dpi=110)
+    print("wrote", os.path.join(RESULTS, "ladder.png"))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2 or sys.argv[1] not in ("run", "report"):
+        print(__doc__)
+        sys.exit(2)
+    {"run": cmd_run, "report": cmd_report}[sys.argv[1]](sys.argv[2:])

@@ -1,0 +1,69 @@
+#!/usr/bin/env python3
+"""PySPH (pysph 1.0b2) on the common case: its own example `dam_break_2d` is the column 1 m
+wide and 2 m high at the left of a 4 m x 4 m container, exactly the common case.
+
+    OMP_NUM_THREADS=N python pysph_run.py --scheme sisph|wcsph --tf 0.5 --dx 0.02 \
+        [--openmp] --out DIR
+
+Runs `pysph run dam_break_2d --scheme S --tf T --pfreq 100000 --dx DX -d DIR/out` and writes
+DIR/result.json: wall time of the run as PySPH's log reports it ("Run took", the time loop
+only: no compilation, no set-up), the subprocess's whole wall time, steps (tf / dt, the
+schemes run at the fixed dt the example prints), particles (fluid, boundary) and the front
+(largest x of a fluid particle) in the first and last output files.
+"""
+import argparse
+import glob
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+import time
+
+p = argparse.ArgumentParser()
+p.add_argument("--scheme", required=True)
+p.add_argument("--tf", type=float, required=True)
+p.add_argument("--dx", type=float, required=True)
+p.add_argument("--openmp", action="store_true")
+p.add_argument("--out", required=True)
+a = p.parse_args()
+out = os.path.abspath(a.out)
+os.makedirs(out, exist_ok=True)
+run_dir = os.path.join(out, "out")
+pysph = os.path.join(os.path.dirname(sys.executable), "pysph")
+cmd = [pysph, "run", "dam_break_2d", "--scheme", a.scheme, "--tf", str(a.tf), "--pfreq",
+       "100000", "--dx", str(a.dx), "-d", run_dir]
+if a.openmp:
+    cmd.append("--openmp")
+t0 = time.perf_counter()
+r = subprocess.run(cmd, capture_output=True, text=True)
+wall_all = time.perf_counter() - t0
+with open(os.path.join(out, "stdout.txt"), "w") as f:
+    f.write(r.stdout + "\n--- stderr ---\n" + r.stderr)
+if r.returncode != 0:
+    print(r.stdout[-3000:], r.stderr[-3000:])
+    sys.exit(r.returncode)
+text = r.stdout
+for log in glob.glob(os.path.join(run_dir, "*.log")):
+    with open(log) as f:
+        text += f.read()
+took = re.findall(r"Run took:\s*([0-9.eE+-]+)\s*sec", text)
+dts = re.findall(r"dt\s*=\s*([0-9.eE+-]+)", r.stdout)
+dt = float(dts[-1]) if dts else math.nan
+
+from pysph.solver.utils import get_files, load  # noqa: E402
+
+files = get_files(run_dir)
+first, last = load(files[0]), load(files[-1])
+fl0, fl1 = first["arrays"]["fluid"], last["arrays"]["fluid"]
+res = {"solver": f"PySPH 1.0b2 {a.scheme}", "tf": a.tf, "t_end": last["solver_data"]["t"],
+       "dx": a.dx, "openmp": a.openmp, "threads": os.environ.get("OMP_NUM_THREADS"),
+       "fluid": int(fl0.get_number_of_particles()),
+       "boundary": int(first["arrays"]["boundary"].get_number_of_particles()),
+       "dt": dt, "steps": round(a.tf / dt) if dt == dt else None,
+       "wall": float(took[-1]) if took else None, "wall_with_setup": wall_all,
+       "front0": float(fl0.get("x").max()), "front": float(fl1.get("x").max())}
+with open(os.path.join(out, "result.json"), "w") as f:
+    json.dump(res, f, indent=1)
+print(json.dumps(res))
