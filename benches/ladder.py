@@ -56,6 +56,9 @@ LADDERS = {
     "solitary_slope_90": [(f"d/{n}", D_SOL / n) for n in (5, 10, 20, 40)],
 }
 END = {"dam_break_square": None, "dam_break_wide": 1.25, "solitary_slope_90": None}
+# The time-step factor: time.cfl, and for the solitary tank also time.dt_max in proportion
+# (its coarse rungs run at dt_max = 0.01 s, the default, whatever the CFL: 900 steps in 9 s).
+DT_MAX = {"solitary_slope_90": 0.01}
 # Relative cost of one run (unloaded seconds, roughly): used only to order the runs cheapest
 # first; fitted to the README's measured tables (cost ~ particles x steps ~ n^3 / cfl).
 COST0 = {"dam_break_square": 10.0 / 40**3, "dam_break_wide": 43.0 / 40**3,
@@ -67,7 +70,8 @@ def rung_n(label):
 
 
 def run_dir(case, label, cfl):
-    return os.path.join(RUNS, f"{case}_{label.replace('/', '')}_cfl{cfl}")
+    tag = f"cfl{cfl}" + (f"_dtmax{DT_MAX[case] * cfl / 0.2:g}" if case in DT_MAX else "")
+    return os.path.join(RUNS, f"{case}_{label.replace('/', '')}_{tag}")
 
 
 def all_runs():
@@ -114,15 +118,20 @@ def cmd_run(args):
         sets = [f"particles.spacing={dx!r}", f"time.cfl={cfl}", "output.snapshots=[]"]
         if END[case] is not None:
             sets.append(f"time.end={END[case]}")
+        if case in DT_MAX:
+            sets.append(f"time.dt_max={DT_MAX[case] * cfl / 0.2:g}")
         cmd = [BIN, "run", os.path.join(ROOT, "cases", case + ".toml"), "--out", out, "--quiet"]
         for s in sets:
             cmd += ["--set", s]
         print(f"{time.strftime('%H:%M:%S')} {case} {label} cfl {cfl} (est. {cost:.0f} s)", flush=True)
-        r = subprocess.run(cmd, capture_output=True, text=True)
+        os.makedirs(out, exist_ok=True)
+        # the output goes to a file, not a pipe, so the run survives this script being stopped
+        with open(os.path.join(out, "log.txt"), "w") as log:
+            r = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT)
         if r.returncode != 0:
-            os.makedirs(out, exist_ok=True)
-            with open(os.path.join(out, "failed.txt"), "w") as f:
-                f.write(r.stdout[-4000:] + r.stderr[-4000:])
+            with open(os.path.join(out, "log.txt")) as f, \
+                    open(os.path.join(out, "failed.txt"), "w") as g:
+                g.write(f.read()[-8000:])
             print(f"  failed (rc {r.returncode}); see {out}/failed.txt", flush=True)
 
 
@@ -302,8 +311,9 @@ def cmd_report(_args):
                                  r["steps"], r["wall"], r["pps"]]
                                 + [e.get(k) for k in keys[case]])
             else:
+                est = extrapolate(rows, r)
                 lines.append(f"| {r['spacing']} | {r['cfl']} | | | | | " + " | " * len(heads[case])
-                             + f"{r['status']} |")
+                             + f"{r['status']}{est} |")
         lines.append("")
     os.makedirs(RESULTS, exist_ok=True)
     with open(os.path.join(RESULTS, "ladder.md"), "w") as f:
@@ -315,6 +325,36 @@ def cmd_report(_args):
         w.writerows(csv_rows)
     print("\n".join(lines))
     plot(rows)
+
+
+def particles_of(case, dx):
+    """Total particles at a spacing, from `isph-r check` (which builds the case, runs nothing)."""
+    r = subprocess.run([BIN, "check", os.path.join(ROOT, "cases", case + ".toml"), "--set",
+                        f"particles.spacing={dx!r}"], capture_output=True, text=True)
+    for line in r.stdout.splitlines():
+        if line.startswith("# particles:"):
+            return sum(int(w) for w in line.replace(",", " ").split() if w.isdigit())
+    return None
+
+
+def extrapolate(rows, r):
+    """Wall time of a rung that did not run: its particles (`isph-r check`) times the steps of
+    the finest measured rung at the same CFL scaled by the spacing ratio (steps ~ 1/dx under a
+    CFL limit), divided by the particle-steps/s of that rung. The machine's load makes the
+    measured times themselves uncertain by a factor of 2-4 (see README)."""
+    pts = sorted((rung_n(q["spacing"]), q) for q in rows
+                 if q["case"] == r["case"] and q["cfl"] == r["cfl"] and "wall" in q)
+    n = rung_n(r["spacing"])
+    pts = [p for p in pts if p[0] < n]
+    if not pts:
+        return ""
+    n1, q = pts[-1]
+    total = particles_of(r["case"], r["dx"])
+    if not total:
+        return ""
+    steps = q["steps"] * n / n1
+    return (f"; would take ≈ {total * steps / q['pps']:.0f} s ({total} particles, ≈ {steps:.0f}"
+            f" steps at the {q['spacing']} rate of {q['pps']:.2g} particle-steps/s)")
 
 
 def plot(rows):

@@ -73,7 +73,7 @@ def run_isph(dx, tf, threads, out):
 
 
 def run_pysph(scheme, dx, tf, threads, out):
-    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), OMP_WAIT_POLICY="PASSIVE")
     cmd = [PY_PYSPH, os.path.join(HERE, "pysph_run.py"), "--scheme", scheme, "--tf", str(tf),
            "--dx", str(dx), "--out", out] + (["--openmp"] if threads > 1 else [])
     r = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -82,9 +82,12 @@ def run_pysph(scheme, dx, tf, threads, out):
 
 
 def run_sps(dx, tf, threads, out):
-    env = dict(os.environ, OMP_NUM_THREADS=str(threads), LD_PRELOAD=GL)
+    # OMP_WAIT_POLICY=PASSIVE: on a machine shared with other work, spinning OpenMP threads
+    # made SPlisHSPlasH's two-thread runs 50-70x slower than one thread
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), LD_PRELOAD=GL,
+               OMP_WAIT_POLICY="PASSIVE")
     cmd = [PY_SPS, os.path.join(HERE, "sps_run.py"), "--tf", str(tf), "--radius", str(dx / 2),
-           "--out", out]
+           "--out", out, "--cache", os.path.join(RUNS, f"sps_cache_r{dx / 2:g}")]
     r = subprocess.run(cmd, env=env, capture_output=True, text=True)
     with open(os.path.join(out, "stdout.txt"), "w") as f:
         f.write(r.stdout[-20000:] + "\n--- stderr ---\n" + r.stderr[-20000:])
@@ -125,6 +128,8 @@ def report():
     rows = []
     if os.path.isdir(RUNS):
         for d in sorted(os.listdir(RUNS)):
+            if d.startswith("sps_cache"):
+                continue
             f = os.path.join(RUNS, d, "result.json")
             if os.path.exists(f):
                 rows.append(json.load(open(f)))
@@ -165,6 +170,43 @@ def report():
     os.makedirs(os.path.dirname(RUNS), exist_ok=True)
     open(os.path.join(ROOT, "benches", "results", "peers.md"), "w").write("\n".join(lines) + "\n")
     print("\n".join(lines))
+    plot([r for r in rows if "failed" not in r])
+
+
+def plot(rows):
+    """Front error at t = 0.5 s against wall time, log-log, one marker per solver."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib not importable: no plot (run with benches/peers/.venv-sps/bin/python)")
+        return
+    zm = mm_front(0.5)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    marks = {"isph-r": "o", "PySPH 1.0b2 sisph": "s", "PySPH 1.0b2 wcsph": "^",
+             "SPlisHSPlasH": "D"}
+    for name, m in marks.items():
+        for th, fill in (("1", "full"), ("2", "none")):
+            pts = [(r["wall"], abs(1 + (r["front"] - r["front0"]) / A - zm),
+                    r.get("dx", r.get("spacing"))) for r in rows
+                   if r["solver"].startswith(name) and r["tf"] == 0.5 and r["threads"] == th
+                   and r.get("wall") and r.get("front") is not None]
+            if not pts:
+                continue
+            pts.sort()
+            ax.loglog([p[0] for p in pts], [p[1] for p in pts], m, fillstyle=fill,
+                      label=f"{name}, {th} thread{'s' if th == '2' else ''}")
+            for x, y, dx in pts:
+                ax.annotate(f"{dx:g} m", (x, y), fontsize=7, textcoords="offset points",
+                            xytext=(3, 3))
+    ax.set_xlabel("wall time to t = 0.5 s, s (time loop)")
+    ax.set_ylabel("|Z − Z_Martin&Moyce| at t = 0.5 s")
+    ax.set_title("column 1 m × 2 m: front error against wall time", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(os.path.join(ROOT, "benches", "results", "peers.png"), dpi=110)
 
 
 if __name__ == "__main__":

@@ -7,8 +7,8 @@ wide and 2 m high at the left of a 4 m x 4 m container, exactly the common case.
 
 Runs `pysph run dam_break_2d --scheme S --tf T --pfreq 100000 --dx DX -d DIR/out` and writes
 DIR/result.json: wall time of the run as PySPH's log reports it ("Run took", the time loop
-only: no compilation, no set-up), the subprocess's whole wall time, steps (tf / dt, the
-schemes run at the fixed dt the example prints), particles (fluid, boundary) and the front
+only: no compilation, no set-up), the subprocess's whole wall time, steps (the last
+"iteration N" of the log), particles (fluid, boundary) and the front
 (largest x of a fluid particle) in the first and last output files.
 """
 import argparse
@@ -49,8 +49,10 @@ for log in glob.glob(os.path.join(run_dir, "*.log")):
     with open(log) as f:
         text += f.read()
 took = re.findall(r"Run took:\s*([0-9.eE+-]+)\s*sec", text)
-dts = re.findall(r"dt\s*=\s*([0-9.eE+-]+)", r.stdout)
+dts = re.findall(r"dt\s*=\s*([0-9.eE+-]+)", text)
 dt = float(dts[-1]) if dts else math.nan
+# the solver logs "Writing output at time T, iteration N" at each output, the last at the end
+its = re.findall(r"iteration\s+([0-9]+)", text)
 
 from pysph.solver.utils import get_files, load  # noqa: E402
 
@@ -61,7 +63,7 @@ res = {"solver": f"PySPH 1.0b2 {a.scheme}", "tf": a.tf, "t_end": last["solver_da
        "dx": a.dx, "openmp": a.openmp, "threads": os.environ.get("OMP_NUM_THREADS"),
        "fluid": int(fl0.get_number_of_particles()),
        "boundary": int(first["arrays"]["boundary"].get_number_of_particles()),
-       "dt": dt, "steps": round(a.tf / dt) if dt == dt else None,
+       "dt": dt, "steps": int(its[-1]) if its else None,
        "wall": float(took[-1]) if took else None, "wall_with_setup": wall_all,
        "front0": float(fl0.get("x").max()), "front": float(fl1.get("x").max())}
 with open(os.path.join(out, "result.json"), "w") as f:

@@ -22,6 +22,8 @@ p = argparse.ArgumentParser()
 p.add_argument("--tf", type=float, required=True)
 p.add_argument("--radius", type=float, default=0.01)
 p.add_argument("--out", required=True)
+p.add_argument("--cache", help="SPlisHSPlasH's output directory, where it caches the boundary "
+               "volume map (default: --out); share it between runs at one radius")
 a = p.parse_args()
 out = os.path.abspath(a.out)
 os.makedirs(out, exist_ok=True)
@@ -54,8 +56,10 @@ with open(scene_file, "w") as f:
     json.dump(scene, f, indent=1)
 
 base = sph.Exec.SimulatorBase()
-# the boundary volume map is cached in OUT/Cache: a second run at the same radius reuses it
-base.init(useGui=False, outputDir=out, sceneFile=scene_file)
+# the boundary volume map is cached in CACHE/Cache: a later run at the same radius reuses it
+cache = os.path.abspath(a.cache or out)
+os.makedirs(cache, exist_ok=True)
+base.init(useGui=False, outputDir=cache, sceneFile=scene_file)
 base.setValueFloat(base.STOP_AT, a.tf)
 state = {"steps": 0, "front0": None, "front": None, "t": 0.0, "first": None, "last": None,
          "overhead": 0.0}
