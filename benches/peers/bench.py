@@ -19,9 +19,11 @@ Z against T = t sqrt(2g/a), linearly interpolated at T(t); their table ends at T
 reference value and the error column is empty.
 """
 import csv
+import glob
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 import time
@@ -128,11 +130,17 @@ def report():
     rows = []
     if os.path.isdir(RUNS):
         for d in sorted(os.listdir(RUNS)):
-            if d.startswith("sps_cache"):
+            if d.startswith("sps_cache") or d.endswith("_spin"):
                 continue
             f = os.path.join(RUNS, d, "result.json")
             if os.path.exists(f):
-                rows.append(json.load(open(f)))
+                r = json.load(open(f))
+                # PySPH's steps: the last "iteration N" its log reports
+                logs = glob.glob(os.path.join(RUNS, d, "out", "*.log"))
+                its = re.findall(r"iteration\s+([0-9]+)", "".join(open(x).read() for x in logs))
+                if its:
+                    r["steps"] = int(its[-1])
+                rows.append(r)
             elif os.path.exists(os.path.join(RUNS, d, "failed.txt")):
                 rows.append({"failed": d})
     order = {"isph-r": 0, "PySPH 1.0b2 sisph": 1, "PySPH 1.0b2 wcsph": 2, "SPlisHSPlasH": 3}
