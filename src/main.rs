@@ -346,7 +346,23 @@ fn run(
             return ExitCode::from(1);
         }
     };
-    drive(sim, rec, dir, quiet, record, shm, checkpoint_every, signal)
+    drive(
+        sim,
+        rec,
+        dir,
+        quiet,
+        Streams { record, shm },
+        checkpoint_every,
+        signal,
+    )
+}
+
+/// The per-step streams a run may feed besides its CSV and plots.
+struct Streams {
+    /// MCAP recording: the file and what goes in it.
+    record: Option<(PathBuf, RecordOptions)>,
+    /// Shared-memory publishing: the services and their settings.
+    shm: Option<(ServiceNames, isph_r::shm::ShmOptions)>,
 }
 
 fn resume(checkpoint: PathBuf, out: Option<PathBuf>, until: Option<f64>, quiet: bool) -> ExitCode {
@@ -399,16 +415,11 @@ fn resume(checkpoint: PathBuf, out: Option<PathBuf>, until: Option<f64>, quiet: 
         sim.scene().time.end,
         dir.display()
     );
-    drive(
-        sim,
-        rec,
-        dir,
-        quiet,
-        None,
-        None,
-        ck.checkpoint_every,
-        signal,
-    )
+    let streams = Streams {
+        record: None,
+        shm: None,
+    };
+    drive(sim, rec, dir, quiet, streams, ck.checkpoint_every, signal)
 }
 
 /// The step targets from the current time: snapshot times (for a fresh run also those at the
@@ -442,11 +453,11 @@ fn drive(
     mut rec: RunRecorder,
     dir: PathBuf,
     quiet: bool,
-    record: Option<(PathBuf, RecordOptions)>,
-    shm: Option<(ServiceNames, isph_r::shm::ShmOptions)>,
+    streams: Streams,
     checkpoint_every: Option<f64>,
     signal: Arc<AtomicUsize>,
 ) -> ExitCode {
+    let Streams { record, shm } = streams;
     let end = sim.scene().time.end;
     let snapshots: Vec<f64> = sim.scene().output.snapshots.clone();
     let checkpoint_path = dir.join(isph_r::checkpoint::FILE_NAME);
