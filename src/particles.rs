@@ -77,6 +77,13 @@ impl Particles {
         (0..self.len()).filter(|&i| self.kind[i] == Kind::Fluid)
     }
 
+    /// Whether particle `i` is a wall or dummy particle of a slanted wall (neither horizontal
+    /// nor vertical: a slope other than 90°), whose layers do not continue the water's lattice.
+    pub fn on_slanted_wall(&self, i: usize) -> bool {
+        let n = self.normal[i];
+        self.kind[i] != Kind::Fluid && (n[0] * n[1]).abs() > 1e-9
+    }
+
     /// Total fluid area (volume per unit depth), m².
     pub fn fluid_area(&self) -> f64 {
         self.fluid().map(|i| self.vol[i]).sum()

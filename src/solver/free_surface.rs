@@ -183,8 +183,7 @@ fn five_condition(
         };
         if in_b {
             num_b += 1;
-            let n = ps.normal[j];
-            wall_in_b |= ps.kind[j] != Kind::Fluid && (n[0] * n[1]).abs() > 1e-9;
+            wall_in_b |= ps.on_slanted_wall(j);
         }
         // slab (MLPG_R)
         let along = dot(nrm, d);

@@ -86,12 +86,9 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
         for &j in ws.nbr.of(i) {
             let j = j as usize;
             let r = norm(sub(star(j), xi));
-            if r < support && ps.kind[j] != Kind::Fluid {
-                let n = ps.normal[j];
-                if (n[0] * n[1]).abs() > 1e-9 {
-                    *a = 1.0;
-                    return;
-                }
+            if r < support && ps.on_slanted_wall(j) {
+                *a = 1.0;
+                return;
             }
             s += k.w(r) * ps.vol[j];
         }
