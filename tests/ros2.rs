@@ -521,7 +521,7 @@ fn crest_controller_example_reaches_its_target() {
         .unwrap();
     assert!(
         example.exists(),
-        "{} is not built: run the tests with `cargo test --release --all-targets` (or build it with `cargo build --release --examples`)",
+        "{} is not built: build it with `cargo build --release --examples` (.ci/test does); `cargo test --all-targets` builds examples only as test harnesses",
         example.display()
     );
     let case = root().join(CASE);
