@@ -1,5 +1,16 @@
-//! Corrector of the projection: uⁿ⁺¹ = u* − Δt ∇pⁿ⁺¹/ρ, rⁿ⁺¹ = rⁿ + ½Δt(uⁿ + uⁿ⁺¹)
-//! (the position update of PySPH's ISPH integrator, METHOD.md §1.5).
+//! Corrector of the projection: uⁿ⁺¹ = u* − Δt ∇pⁿ⁺¹/ρ, rⁿ⁺¹ = rⁿ + Δt uⁿ⁺¹ (the position
+//! update of the MLPG_R code, `UPDATE_CO`; METHOD.md §1.5).
+//!
+//! Why not the trapezoidal rⁿ⁺¹ = rⁿ + ½Δt(uⁿ + uⁿ⁺¹) of PySPH's ISPH integrator, which this
+//! module used before: the pressure that restores a displaced free surface is found from the
+//! positions rⁿ, so a surface wave of frequency ω is the oscillator v' = −ω²x stepped as
+//! vⁿ⁺¹ = vⁿ − Δtω²xⁿ. With the trapezoidal position update the step's amplification matrix
+//! has determinant 1 + (ωΔt)²/2: every wave grows, the shortest (4–6 Δx, ω² = gk largest)
+//! fastest. With rⁿ⁺¹ = rⁿ + Δt uⁿ⁺¹ (symplectic Euler) the determinant is exactly 1. Measured
+//! (`cases/hydrostatic.toml`, Δx = 10 mm): the trapezoidal update let a 7 Δx surface ripple grow
+//! from round-off about tenfold a second until the run failed at 17.7 s; this update keeps the
+//! tank at rest for 20 s (|u| < 1e-6 m/s). The ripples that broke up the regular waves after
+//! about 5 s were the same mode.
 //!
 //! The pressure gradient is the kernel-gradient-corrected difference form (Bonet & Lok 1999):
 //! ∇p_i = B_i⁻¹ Σ_j V_j (p_j − p_i) ∇_iW_ij with B_i = Σ_j V_j ∇_iW_ij ⊗ (x_j − x_i), which is
@@ -79,12 +90,11 @@ pub fn correct(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock) 
     });
     pos.par_iter_mut()
         .zip(vel.par_iter())
-        .zip(ws.v_old.par_iter())
         .enumerate()
-        .for_each(|(i, ((x, v), v0))| {
+        .for_each(|(i, (x, v))| {
             if kind[i] == Kind::Fluid {
-                x[0] += 0.5 * dt * (v0[0] + v[0]);
-                x[1] += 0.5 * dt * (v0[1] + v[1]);
+                x[0] += dt * v[0];
+                x[1] += dt * v[1];
             }
         });
 }
