@@ -10,6 +10,7 @@
 
 pub mod case;
 pub mod checkpoint;
+pub mod diagnostics;
 pub mod fmu;
 pub mod geometry;
 pub mod kernel;

@@ -69,6 +69,8 @@
 //! collision = { kind = "ma_zhou_2009", distance = 0.5, restitution = 1.0 }
 //!                                # distance: of spacing, default 0.5, in (0, 1]; restitution: default 1, in [0, 1]
 //! damping = { kind = "sponge", x_start = 3.0, x_end = 4.6, strength = 10.0 }
+//! tank_motion = { kind = "sway", amplitude = 0.005, period = 1.2 }  # forced sloshing: the
+//!                             # tank moves as A sin(2πt/T) along x; solved in its frame
 //!                                # an absorbing beach: velocities relax at rate strength·s² (1/s),
 //!                                # s = (x − x_start)/(x_end − x_start); x_start < x_end, both within
 //!                                # the tank (m); strength: default 10, > 0
@@ -281,6 +283,14 @@ pub struct RawEffects {
     pub shifting: Option<RawShifting>,
     pub collision: Option<RawCollision>,
     pub damping: Option<RawDamping>,
+    pub tank_motion: Option<RawTankMotion>,
+}
+
+/// `tank_motion = { kind = "sway", amplitude = .., period = .. }`
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RawTankMotion {
+    Sway { amplitude: f64, period: f64 },
 }
 
 /// `damping = { kind = "sponge", x_start = .., x_end = .., strength = .. }`

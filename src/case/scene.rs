@@ -228,6 +228,19 @@ pub struct Effects {
     pub shifting: Option<Shifting>,
     pub collision: Option<Collision>,
     pub damping: Option<Damping>,
+    pub tank_motion: Option<TankMotion>,
+}
+
+/// The tank sways along x as x_T(t) = A sin(2πt/T) (forced sloshing). The water is solved in
+/// the tank's frame, where it feels gravity minus the tank's acceleration
+/// ([`crate::solver::effects::sway`]); positions, velocities and sensors are relative to the
+/// tank.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TankMotion {
+    /// A, m (> 0).
+    pub amplitude: f64,
+    /// T, s (> 0).
+    pub period: f64,
 }
 
 /// A damping zone (absorbing beach): a sponge layer in which the velocity relaxes to rest,

@@ -949,11 +949,23 @@ fn effects(c: &mut Checker, e: Option<&RawEffects>, tank: Option<&Tank>) -> Opti
             }
         }
     };
+    let tank_motion = match e.tank_motion {
+        None => Some(None),
+        Some(RawTankMotion::Sway { amplitude, period }) => {
+            let a = c.real("effects.tank_motion.amplitude", amplitude, POSITIVE);
+            let t = c.real("effects.tank_motion.period", period, POSITIVE);
+            match (a, t) {
+                (Some(amplitude), Some(period)) => Some(Some(TankMotion { amplitude, period })),
+                _ => None,
+            }
+        }
+    };
     Some(Effects {
         viscosity: viscosity?,
         shifting: shifting?,
         collision: collision?,
         damping: damping?,
+        tank_motion: tank_motion?,
     })
 }
 
@@ -1413,6 +1425,10 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
                 x_start: d.x_start,
                 x_end: d.x_end,
                 strength: Some(d.strength),
+            }),
+            tank_motion: s.effects.tank_motion.map(|m| RawTankMotion::Sway {
+                amplitude: m.amplitude,
+                period: m.period,
             }),
         }),
         sensor: (!s.sensors.is_empty()).then_some(sensors),

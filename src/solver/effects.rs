@@ -5,13 +5,14 @@ use super::{Clock, Config, Workspace, dot, norm, sub};
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
-/// Predictor, body force: u* = uⁿ + Δt g for fluid; walls keep their own velocity.
+/// Predictor, body force: u* = uⁿ + Δt g for fluid (g − a_tank in a moving tank's frame, see
+/// [`sway`]); walls keep their own velocity.
 pub fn predict_gravity(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
     let n = ps.len();
     ws.v_old.clear();
     ws.v_old.extend_from_slice(&ps.vel);
     ws.v_star.resize(n, [0.0; 2]);
-    let g = cfg.gravity;
+    let g = ws.gravity(cfg);
     let dt = clock.dt;
     ws.v_star.par_iter_mut().enumerate().for_each(|(i, v)| {
         let u = ps.vel[i];
@@ -304,4 +305,21 @@ pub fn collide(ps: &mut Particles, ws: &Workspace, cfg: &Config, distance: f64, 
         v[0] += d[0];
         v[1] += d[1];
     });
+}
+
+/// Horizontal acceleration of a swaying tank, x_T(t) = A sin(2πt/T): ẍ_T = −A ω² sin ωt, m/s².
+/// The tank's velocity at t = 0 (Aω) plays no part: the step is solved in the tank's frame,
+/// where only the acceleration is felt (as −ẍ_T, a body force), so the water starts at rest
+/// relative to the tank and the walls stay where they are. This is the non-inertial-frame
+/// treatment of forced sloshing used with SPH by Souto-Iglesias et al. (2006, Comput. Phys.
+/// Commun. 175) and, earlier, for finite differences by Faltinsen (1978).
+pub fn sway_acceleration(m: &crate::case::TankMotion, t: f64) -> f64 {
+    let omega = 2.0 * std::f64::consts::PI / m.period;
+    -m.amplitude * omega * omega * (omega * t).sin()
+}
+
+/// The tank-motion stage: sets the step's frame acceleration (at the step's midpoint, so the
+/// body force is second-order accurate in time) before the gravity predictor uses it.
+pub fn sway(ws: &mut Workspace, clock: &Clock, m: &crate::case::TankMotion) {
+    ws.frame_accel = [sway_acceleration(m, clock.t + 0.5 * clock.dt), 0.0];
 }

@@ -10,7 +10,7 @@
 //! 3. kernel-sum density ratio and free-surface identification;
 //! 4. predicted density ρ* at r* = rⁿ + Δt u* (only when γ > 0);
 //! 5. assembly of the ISPH_R pressure equation ([`ppe`]) and its sparse solve ([`linear`]);
-//! 6. corrector uⁿ⁺¹ = u* − Δt ∇p/ρ, rⁿ⁺¹ = rⁿ + ½Δt(uⁿ + uⁿ⁺¹);
+//! 6. corrector uⁿ⁺¹ = u* − Δt ∇p/ρ, rⁿ⁺¹ = rⁿ + Δt uⁿ⁺¹ (symplectic: see [`corrector`]);
 //! 7. particle shifting (only when on), wall clamp, sanity checks.
 
 pub mod corrector;
@@ -138,10 +138,22 @@ pub struct Workspace {
     pub wall_state: Vec<([f64; 2], [f64; 2])>,
     /// Position of the piston face after the step, m (with a wave maker).
     pub piston_face: Option<f64>,
+    /// Acceleration of the tank in this step, m/s² (zero unless the tank moves,
+    /// `effects.tank_motion`): the step is solved in the tank's frame, where the water feels
+    /// gravity minus this.
+    pub frame_accel: [f64; 2],
     /// Fluid particles on the free surface in this step.
     pub n_free_surface: usize,
     /// Fluid particles pushed back by the wall clamp in this step.
     pub n_clamped: usize,
+}
+
+impl Workspace {
+    /// The body force per unit mass in the tank's frame, g − a_tank, m/s².
+    #[inline]
+    pub fn gravity(&self, cfg: &Config) -> [f64; 2] {
+        sub(cfg.gravity, self.frame_accel)
+    }
 }
 
 #[inline]

@@ -126,6 +126,15 @@ impl Pipeline {
             ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
             Ok(())
         }));
+        if let Some(m) = scene.effects.tank_motion {
+            stages.push(stage(
+                "tank motion: sway, in the tank's frame (Souto-Iglesias 2006)",
+                move |_, ws, _, clock| {
+                    effects::sway(ws, clock, &m);
+                    Ok(())
+                },
+            ));
+        }
         stages.push(stage("predictor: gravity", |ps, ws, cfg, clock| {
             effects::predict_gravity(ps, ws, cfg, clock);
             Ok(())

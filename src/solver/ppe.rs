@@ -133,10 +133,10 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
                         row.push((w as u32, -scale_dirichlet));
                         // p_d = p_w + ρ(g − a_w)·(x_d − x_w), a_w the wall's acceleration
                         let (u1, u0) = (ps.vel[w], ws_ref.v_old[w]);
-                        let g = [
-                            cfg.gravity[0] - (u1[0] - u0[0]) / dt,
-                            cfg.gravity[1] - (u1[1] - u0[1]) / dt,
-                        ];
+                        let g = sub(
+                            ws_ref.gravity(cfg),
+                            [(u1[0] - u0[0]) / dt, (u1[1] - u0[1]) / dt],
+                        );
                         *b = scale_dirichlet * cfg.rho0 * dot(g, sub(ps.pos[i], ps.pos[w]));
                     } else {
                         *b = 0.0;
@@ -376,6 +376,7 @@ fn wall_row_extrapolated(
     let xi = ps.pos[i];
     let n = ps.normal[i];
     let s2 = 1.0 / (cfg.dx * cfg.dx);
+    let g = ws.gravity(cfg);
     let (mut sum, mut hyd, mut dn) = (0.0, 0.0, 0.0);
     let start = row.len();
     for &j in ws.nbr.of(i) {
@@ -389,7 +390,7 @@ fn wall_row_extrapolated(
             continue;
         }
         sum += w;
-        hyd += w * cfg.rho0 * dot(cfg.gravity, d);
+        hyd += w * cfg.rho0 * dot(g, d);
         dn += w * dot(d, n);
         row.push((j as u32, -w));
     }
@@ -398,7 +399,7 @@ fn wall_row_extrapolated(
     }
     row.push((i as u32, s2));
     // (ρ/Δt) n·(ũ* − U) − ρ n·g = (ρ/Δt) n·(ũⁿ − U)
-    let dyn_part = ws.wall_dpdn[i] - cfg.rho0 * dot(n, cfg.gravity);
+    let dyn_part = ws.wall_dpdn[i] - cfg.rho0 * dot(n, g);
     s2 * (hyd + dn * dyn_part) / sum
 }
 

@@ -1,0 +1,312 @@
+//! Whole-state measures of a run's health: how much the water has been compressed, its
+//! mechanical energy, the power the wave maker puts in, and whether every fluid particle is
+//! still inside the water domain. The hard-case suite (`tests/hard_cases.rs`) judges runs
+//! with them; they do no I/O and cost nothing unless called.
+//!
+//! * **Compression.** A fluid particle carries a fixed volume V_i in ISPH, so Σ V_i cannot
+//!   tell whether the water keeps its area; what can change is how densely the particles
+//!   pack. The kernel-sum density ratio α_i = Σ_j V_j W_ij / Σ_lattice (the number density of
+//!   Koshizuka & Oka 1996, normalised by the sum of a full support on the initial lattice) is
+//!   1 on that lattice and is what the water's true area scales with: area ≈ Σ V_i / ⟨α⟩. The
+//!   mean is taken over the clearly interior fluid particles (no free-surface particle within
+//!   the support), whose support is not truncated by the free surface; walls and their dummies
+//!   complete the support near a wall.
+//! * **Energy** per metre of tank width: kinetic ½ρV|u|² and potential −ρV g·r of the fluid
+//!   particles (the potential of gravity g, zero at the origin).
+//! * **Piston power**: the force of the piston face on the water, Σ p_i Δx over its wall
+//!   particles (the pressure on a face of length Δx each, pushing along −n, n the wall's
+//!   outward normal), times the face's velocity.
+
+use crate::kernel::Kernel;
+use crate::neighbors::NeighborLists;
+use crate::particles::{Kind, Particles};
+use crate::simulation::{Simulation, StepReport};
+use crate::solver::Workspace;
+
+/// Mechanical energy of the fluid, J per metre of tank width.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Energy {
+    pub kinetic: f64,
+    /// −ρ V g·r summed: zero for water at the origin's height.
+    pub potential: f64,
+}
+
+impl Energy {
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.potential
+    }
+}
+
+/// Kinetic and potential energy of the fluid particles for density `rho` (kg/m³) and gravity
+/// `g` (m/s²).
+pub fn energy(ps: &Particles, rho: f64, g: [f64; 2]) -> Energy {
+    let (mut kinetic, mut potential) = (0.0, 0.0);
+    for i in ps.fluid() {
+        let m = rho * ps.vol[i];
+        let [u, w] = ps.vel[i];
+        kinetic += 0.5 * m * (u * u + w * w);
+        potential -= m * (g[0] * ps.pos[i][0] + g[1] * ps.pos[i][1]);
+    }
+    Energy { kinetic, potential }
+}
+
+/// Power the piston puts into the water, W per metre of tank width (0 without a piston).
+pub fn piston_power(ps: &Particles) -> f64 {
+    ps.piston
+        .iter()
+        .map(|&i| i as usize)
+        .filter(|&i| ps.kind[i] == Kind::Wall)
+        .map(|i| {
+            let [nx, ny] = ps.normal[i];
+            let [u, w] = ps.vel[i];
+            // force on the water p Δx (−n), times the wall's velocity
+            -ps.p[i] * ps.dx * (nx * u + ny * w)
+        })
+        .sum()
+}
+
+/// Mean kernel-sum density ratio ⟨α⟩ of the clearly interior fluid particles at their present
+/// positions, and how many there are; `None` when there are none. ⟨α⟩ − 1 is the water's
+/// compression relative to the initial lattice: the water's area is Σ V_i / ⟨α⟩.
+///
+/// `nbr` must hold every particle within the kernel support of each (the step's lists, which
+/// reach the support plus the Rankine radius, still do after the step's motion), and
+/// `interior` flags the interior particles (the step's `Workspace::interior`).
+pub fn mean_density_ratio(
+    ps: &Particles,
+    nbr: &NeighborLists,
+    interior: &[bool],
+    kernel: &Kernel,
+    lattice_sum: f64,
+) -> Option<(f64, usize)> {
+    let (mut sum, mut count) = (0.0, 0usize);
+    for i in ps
+        .fluid()
+        .filter(|&i| interior.get(i).copied().unwrap_or(false))
+    {
+        let xi = ps.pos[i];
+        let mut s = kernel.w(0.0) * ps.vol[i];
+        for &j in nbr.of(i) {
+            let j = j as usize;
+            let d = [ps.pos[j][0] - xi[0], ps.pos[j][1] - xi[1]];
+            s += kernel.w((d[0] * d[0] + d[1] * d[1]).sqrt()) * ps.vol[j];
+        }
+        sum += s / lattice_sum;
+        count += 1;
+    }
+    (count > 0).then(|| (sum / count as f64, count))
+}
+
+/// [`mean_density_ratio`] with the step's own neighbour lists and interior flags.
+pub fn compression(ps: &Particles, ws: &Workspace, kernel: &Kernel, lattice_sum: f64) -> f64 {
+    mean_density_ratio(ps, &ws.nbr, &ws.interior, kernel, lattice_sum).map_or(0.0, |(a, _)| a - 1.0)
+}
+
+/// A fluid particle that is not where water can be.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Containment {
+    #[error("fluid particle {particle} has a non-finite position or velocity")]
+    NonFinite { particle: usize },
+    #[error(
+        "fluid particle {particle} at ({x:.4}, {y:.4}) m is {depth:.2e} m inside the wall through ({qx:.3}, {qy:.3}) m with normal ({nx:.3}, {ny:.3})"
+    )]
+    InsideWall {
+        particle: usize,
+        x: f64,
+        y: f64,
+        depth: f64,
+        qx: f64,
+        qy: f64,
+        nx: f64,
+        ny: f64,
+    },
+    #[error("fluid particle {particle} at x = {x:.4} m is behind the piston face at {face:.4} m")]
+    BehindPiston { particle: usize, x: f64, face: f64 },
+}
+
+/// Checks every fluid particle against the water domain: finite, on the water side of every
+/// wall surface (`half_planes`: a point on the surface and the outward normal, as in
+/// [`crate::solver::Config::half_planes`]) and in front of the piston face (when there is one).
+/// An open top is not a wall: water may rise as high as it likes.
+pub fn check_containment(
+    ps: &Particles,
+    half_planes: &[([f64; 2], [f64; 2])],
+    piston_face: Option<f64>,
+) -> Result<(), Containment> {
+    for i in ps.fluid() {
+        let [x, y] = ps.pos[i];
+        let [u, w] = ps.vel[i];
+        if !(x.is_finite() && y.is_finite() && u.is_finite() && w.is_finite()) {
+            return Err(Containment::NonFinite { particle: i });
+        }
+        for &(q, n) in half_planes {
+            let depth = (x - q[0]) * n[0] + (y - q[1]) * n[1];
+            if depth > 0.0 {
+                return Err(Containment::InsideWall {
+                    particle: i,
+                    x,
+                    y,
+                    depth,
+                    qx: q[0],
+                    qy: q[1],
+                    nx: n[0],
+                    ny: n[1],
+                });
+            }
+        }
+        if let Some(face) = piston_face
+            && x < face
+        {
+            return Err(Containment::BehindPiston {
+                particle: i,
+                x,
+                face,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Watches a run step by step: containment after every step, the worst compression, the
+/// largest solver iteration count, and the energy budget — the work W the piston and a
+/// swaying tank have put in (trapezoidal in time over each step: the piston's pressure force
+/// times its velocity; the frame's body force −a_tank times the water's momentum) against the
+/// change of the water's mechanical energy. Without viscosity and with a pressure that only
+/// does work through the walls, E − E₀ − W can only fall (dissipation); a rise is energy
+/// the scheme made up.
+#[derive(Debug, Clone)]
+pub struct Monitor {
+    rho: f64,
+    g: [f64; 2],
+    /// Energy at the start, J/m.
+    pub initial: Energy,
+    /// Energy now, J/m.
+    pub energy: Energy,
+    /// Work put in so far, J/m.
+    pub work: f64,
+    /// The largest E − E₀ − W seen, J/m (0 at the start).
+    pub max_excess: f64,
+    /// The largest |⟨α⟩ − 1| of the interior fluid (see [`mean_density_ratio`]).
+    pub worst_compression: f64,
+    /// The largest pressure-solver iteration count of a step.
+    pub max_iterations: usize,
+    pub steps: u64,
+    /// Simulated time, s.
+    pub time: f64,
+    power: f64,
+}
+
+impl Monitor {
+    /// Starts watching `sim` in its present state.
+    pub fn new(sim: &Simulation) -> Self {
+        let scene = sim.scene();
+        let (rho, g) = (scene.fluid.density, scene.fluid.gravity);
+        let e = energy(sim.particles(), rho, g);
+        Self {
+            rho,
+            g,
+            initial: e,
+            energy: e,
+            work: 0.0,
+            max_excess: 0.0,
+            worst_compression: 0.0,
+            max_iterations: 0,
+            steps: 0,
+            time: sim.time(),
+            power: Self::power(sim),
+        }
+    }
+
+    /// Power put into the water at the present state, W/m: the piston's, plus the swaying
+    /// frame's −a_tank·Σ m u (with the acceleration of the last step).
+    fn power(sim: &Simulation) -> f64 {
+        let ps = sim.particles();
+        let a = sim.workspace().frame_accel;
+        let rho = sim.scene().fluid.density;
+        let frame: f64 = if a == [0.0; 2] {
+            0.0
+        } else {
+            ps.fluid()
+                .map(|i| -rho * ps.vol[i] * (a[0] * ps.vel[i][0] + a[1] * ps.vel[i][1]))
+                .sum()
+        };
+        piston_power(ps) + frame
+    }
+
+    /// Takes in the step `r` that `sim` has just made; an error when a fluid particle has left
+    /// the water domain.
+    pub fn observe(&mut self, sim: &Simulation, r: &StepReport) -> Result<(), Containment> {
+        let ps = sim.particles();
+        let ws = sim.workspace();
+        let cfg = sim.config();
+        check_containment(ps, &cfg.half_planes, ws.piston_face)?;
+        let p = Self::power(sim);
+        self.work += 0.5 * (self.power + p) * r.dt;
+        self.power = p;
+        self.energy = energy(ps, self.rho, self.g);
+        let excess = self.energy.total() - self.initial.total() - self.work;
+        self.max_excess = self.max_excess.max(excess);
+        let c = compression(ps, ws, &cfg.kernel, cfg.lattice_sum);
+        self.worst_compression = self.worst_compression.max(c.abs());
+        self.max_iterations = self.max_iterations.max(r.solver_iterations);
+        self.steps += 1;
+        self.time = r.time;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_fluid(pos: [f64; 2], vel: [f64; 2]) -> Particles {
+        let mut ps = Particles {
+            dx: 0.1,
+            ..Default::default()
+        };
+        ps.push(Kind::Fluid, pos, 0.01, [0.0; 2], 0);
+        ps.vel[0] = vel;
+        ps
+    }
+
+    #[test]
+    fn energy_of_one_particle() {
+        let ps = one_fluid([0.0, 2.0], [3.0, 4.0]);
+        let e = energy(&ps, 1000.0, [0.0, -9.81]);
+        assert!((e.kinetic - 0.5 * 10.0 * 25.0).abs() < 1e-12);
+        assert!((e.potential - 10.0 * 9.81 * 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn containment_names_the_wall_and_the_piston() {
+        let floor = ([0.0, 0.0], [0.0, -1.0]);
+        assert_eq!(
+            check_containment(&one_fluid([0.5, 0.1], [0.0; 2]), &[floor], None),
+            Ok(())
+        );
+        let below = check_containment(&one_fluid([0.5, -0.01], [0.0; 2]), &[floor], None);
+        assert!(matches!(
+            below,
+            Err(Containment::InsideWall { particle: 0, .. })
+        ));
+        let behind = check_containment(&one_fluid([0.05, 0.1], [0.0; 2]), &[floor], Some(0.1));
+        assert!(matches!(behind, Err(Containment::BehindPiston { .. })));
+        let nan = check_containment(&one_fluid([0.5, 0.1], [f64::NAN, 0.0]), &[floor], None);
+        assert!(matches!(nan, Err(Containment::NonFinite { .. })));
+    }
+
+    #[test]
+    fn piston_power_is_pressure_times_face_times_speed() {
+        let mut ps = Particles {
+            dx: 0.1,
+            ..Default::default()
+        };
+        // a piston face at the left, normal −x (out of the water), moving +x at 2 m/s
+        ps.push(Kind::Wall, [0.0, 0.05], 0.01, [-1.0, 0.0], 0);
+        ps.push(Kind::Dummy, [-0.1, 0.05], 0.01, [-1.0, 0.0], 0);
+        ps.vel = vec![[2.0, 0.0]; 2];
+        ps.p = vec![500.0, 9999.0];
+        ps.piston = vec![0, 1];
+        assert!((piston_power(&ps) - 500.0 * 0.1 * 2.0).abs() < 1e-12);
+    }
+}

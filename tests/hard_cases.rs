@@ -1,0 +1,137 @@
+//! The hard-case suite (issue 9): cases that push the scheme — long, violent, overhanging,
+//! fast, sloshing — at coarse resolution, each judged after every step by
+//! `isph_r::diagnostics::Monitor`:
+//!
+//! * no NaN, and no fluid particle outside the domain, inside a wall or behind the piston
+//!   (the run itself also stops on NaN or escape; the monitor checks the stricter "inside a
+//!   wall surface" after every step);
+//! * the water's area conserved within 1 %: |⟨α⟩ − 1| ≤ 0.01, ⟨α⟩ the mean kernel-sum density
+//!   ratio of the interior fluid (a fixed-volume particle method keeps Σ V_i by construction;
+//!   what can change is how densely the particles pack);
+//! * the mechanical energy never above the work put in: E(t) − E(0) − W(t) ≤ ε, with ε 0.1 %
+//!   of the potential energy the water holds above the bed (the measure's own noise is below
+//!   1e-6 of it in the resting tank).
+//!
+//! Each prints one line — simulated time, steps, worst compression, energy budget, largest
+//! solver iteration count — for the README and the closing note of issue 9.
+
+use isph_r::Simulation;
+use isph_r::case;
+use isph_r::diagnostics::Monitor;
+use std::path::Path;
+
+/// Runs `case` with `sets` to `t_end` under the monitor and checks the three criteria.
+fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64) -> Monitor {
+    let mut sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    sets.push(format!("time.end={t_end}"));
+    sets.push("output.snapshots=[]".into());
+    let scene = case::load(Path::new(case_path), &sets).unwrap_or_else(|e| panic!("{e}"));
+    let mut sim = Simulation::new(scene);
+    let mut m = Monitor::new(&sim);
+    // the energy scale: the potential energy above the bed, ρ g Σ V y
+    let scale = m.initial.potential;
+    let mut contained = Ok(());
+    let run = sim.run_until(t_end, |s, r| {
+        if contained.is_ok() {
+            contained = m
+                .observe(s, r)
+                .map_err(|e| format!("t = {:.4} s: {e}", r.time));
+        }
+    });
+    eprintln!(
+        "{label}: {:.2} s simulated in {} steps; worst compression {:.3} %; E − E₀ = {:+.4} J/m, work in {:.4} J/m, largest excess {:+.2e} of ρgΣVy; solver iterations at most {}",
+        m.time,
+        m.steps,
+        100.0 * m.worst_compression,
+        m.energy.total() - m.initial.total(),
+        m.work,
+        m.max_excess / scale,
+        m.max_iterations
+    );
+    run.unwrap_or_else(|e| panic!("{label}: {e}"));
+    contained.unwrap_or_else(|e| panic!("{label}: {e}"));
+    assert!(
+        m.worst_compression <= 0.01,
+        "{label}: the water was compressed by {:.2} % (at most 1 %)",
+        100.0 * m.worst_compression
+    );
+    assert!(
+        m.max_excess <= 1e-3 * scale,
+        "{label}: the energy rose {:.3e} J/m above the work put in (at most {:.3e})",
+        m.max_excess,
+        1e-3 * scale
+    );
+    m
+}
+
+/// Still water for 20 s at the case's own resolution (Δx = 10 mm): with the trapezoidal
+/// position update a 7 Δx surface ripple grew from round-off and ended this run at 17.7 s.
+#[test]
+fn hydrostatic_tank_for_20_seconds() {
+    let m = hard_case("hydrostatic, 20 s", "cases/hydrostatic.toml", &[], 20.0);
+    let u_max = m.energy.kinetic;
+    assert!(
+        u_max < 1e-9 * m.initial.potential,
+        "the resting tank gathered kinetic energy {u_max:.3e} J/m"
+    );
+}
+
+/// The square dam break (a = 57 mm, a/20) to T = t√(g/a) = 10: the surge hits the far wall
+/// at 7a, climbs it, overturns and falls back into the water.
+#[test]
+fn dam_break_to_t_10() {
+    let t_end = 10.0 * (0.05715f64 / 9.81).sqrt();
+    hard_case(
+        "dam break (square, a/20) to T = 10",
+        "cases/dam_break_square.toml",
+        &["particles.spacing=0.0028575"],
+        t_end,
+    );
+}
+
+/// The solitary wave on the 150° slope, whose overhang the run-up jet strikes from below
+/// (Δx = 25 mm, the toe at 5 m as in tests/solitary_slopes.rs), to 8 s.
+#[test]
+fn solitary_wave_under_the_150_degree_overhang() {
+    hard_case(
+        "solitary wave, 150° slope (Δx 25 mm)",
+        "cases/solitary_slope_150.toml",
+        &[
+            "particles.spacing=0.025",
+            "tank.length=5.0",
+            "fluid_block.0.x=[0.1, 5.0]",
+        ],
+        8.0,
+    );
+}
+
+/// A sinusoidal piston whose peak speed Aω is half the shallow-water celerity √(gd) (the
+/// ROS 2 node's default limit on commanded piston speed is √(gd)): A = 0.125 m at T = 1 s in
+/// d = 0.25 m, which makes waves that break at the paddle. Damping zone at the far end.
+#[test]
+fn fast_piston_at_half_the_celerity() {
+    let c = (9.81f64 * 0.25).sqrt();
+    let amplitude = 0.5 * c / (2.0 * std::f64::consts::PI);
+    hard_case(
+        "fast piston (Aω = ½√(gd), T = 1 s)",
+        "cases/regular_waves.toml",
+        &[
+            "particles.spacing=0.025",
+            &format!("wave_maker.amplitude={amplitude}"),
+            "wave_maker.ramp=1.0",
+        ],
+        6.0,
+    );
+}
+
+/// Forced sloshing near resonance (`cases/sloshing.toml` at Δx = 10 mm) for 10 s: the water
+/// climbs the walls by more than its depth.
+#[test]
+fn sloshing_near_resonance() {
+    hard_case(
+        "sloshing (A = 5 mm, T = 1.2 s, Δx 10 mm)",
+        "cases/sloshing.toml",
+        &["particles.spacing=0.01"],
+        10.0,
+    );
+}
