@@ -9,7 +9,7 @@ use isph_r::case;
 use isph_r::output::RunRecorder;
 use isph_r::particles::Kind;
 use isph_r::record::{self, McapRecorder, RecordOptions, ReplayOptions};
-use isph_r::shm::{ServiceNames, ShmArgs, ShmPublisher};
+use isph_r::shm::{ServiceNames, ShmArgs, ShmPublisher, ShmStream};
 use isph_r::sink::{CsvPlots, Frame, Sink};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -497,14 +497,8 @@ fn drive(
     };
     let mut shm = match &shm {
         Some((names, opts)) => {
-            match ShmPublisher::create(names, sim.scene(), *opts, sim.particles().len()) {
-                Ok(p) => {
-                    eprintln!(
-                        "publishing on shared memory: {0}particles, {0}sensors, {0}events",
-                        names.prefix()
-                    );
-                    Some(p)
-                }
+            match ShmStream::start(names, *opts, sim.scene(), sim.particles().len()) {
+                Ok(p) => Some(p),
                 Err(e) => {
                     eprintln!("cannot publish on shared memory: {e}");
                     return ExitCode::from(1);
@@ -513,7 +507,6 @@ fn drive(
         }
         None => None,
     };
-    let mut shm_error = None;
     let bar = if quiet {
         ProgressBar::hidden()
     } else {
@@ -553,7 +546,7 @@ fn drive(
                 io_error.get_or_insert(e);
             }
             let mcap_on = mcap.as_ref().filter(|_| record_error.is_none());
-            let shm_on = shm.is_some() && shm_error.is_none();
+            let shm_on = shm.as_ref().is_some_and(ShmStream::active);
             if mcap_on.is_some() || shm_on {
                 // the cloud message only for the recorder: shm writes it from the arrays
                 let cloud = mcap_on.is_some_and(|m| m.wants_particles(r.step));
@@ -564,11 +557,8 @@ fn drive(
                     eprintln!("error recording: {e}; recording stops here");
                     record_error = Some(e);
                 }
-                if let Some(p) = shm.as_mut().filter(|_| shm_on)
-                    && let Err(e) = p.publish(&f, Some(sim.particles()))
-                {
-                    eprintln!("error publishing on shared memory: {e}; publishing stops here");
-                    shm_error = Some(e);
+                if let Some(p) = shm.as_mut() {
+                    p.publish(&f, sim.particles());
                 }
             }
             let frac = sim.time() / end;
@@ -631,10 +621,7 @@ fn drive(
     }
     // the end of the stream lingers a moment for late consumers (shm::publisher::LINGER):
     // in the background, while the outputs are finished
-    let shm_closing = shm.take().map(|p| {
-        let names = p.names().clone();
-        (names, std::thread::spawn(move || p.close()))
-    });
+    let shm_closing = shm.take().map(ShmStream::close_in_background);
     let error = result
         .as_ref()
         .err()
@@ -685,28 +672,10 @@ fn drive(
         }
         Err(e) => eprintln!("error writing results: {e}"),
     }
-    if let Some((names, closing)) = shm_closing {
-        match closing
-            .join()
-            .expect("the shared-memory publisher panicked")
-        {
-            Ok(s) => eprintln!(
-                "published {} clouds and {} sensor samples on {}particles ({:.1} µs per frame)",
-                s.clouds,
-                s.sensor_samples,
-                names.prefix(),
-                s.busy.as_secs_f64() * 1e6 / s.frames.max(1) as f64
-            ),
-            Err(e) => {
-                eprintln!("error ending the shared-memory stream: {e}");
-                shm_error.get_or_insert(e);
-            }
-        }
-    }
+    let shm_failed = shm_closing.is_some_and(|c| c.finish().is_err());
     if let Some(sig) = interrupted {
         ExitCode::from(128 + sig as u8)
-    } else if result.is_err() || record_error.is_some() || shm_error.is_some() || checkpoint_failed
-    {
+    } else if result.is_err() || record_error.is_some() || shm_failed || checkpoint_failed {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS

@@ -56,20 +56,24 @@
 //!
 //! # Front ends
 //!
-//! A front end flattens [`ShmArgs`] into its options, turns them into names and settings with
-//! [`ShmArgs::target`], creates one [`ShmPublisher`] and, after each step, calls
-//! [`ShmPublisher::publish`] with the step's [`crate::sink::Frame`] and the solver's particles
-//! (the cloud is written from the arrays, so the frame need not carry a `PointCloud2`); at the
-//! end [`ShmPublisher::close`] sends [`EVENT_END`]. `run` does this; `replay` uses the
-//! publisher as a plain [`crate::sink::Sink`] (clouds from the recorded `PointCloud2`). The
-//! ROS 2 node's default prefix is [`ServiceNames::for_ros_node`] of its namespace and name.
+//! A front end flattens [`ShmArgs`] into its options and turns them into names and settings
+//! with [`ShmArgs::target`]. A front end that steps a simulation (`run`, `node`) then uses
+//! [`ShmStream`]: created before the first step, [`ShmStream::publish`] after each step with
+//! the step's [`crate::sink::Frame`] and the solver's particles (the cloud is written from the
+//! arrays, so the frame need not carry a `PointCloud2`), and on every way out of the loop (end,
+//! failed step, signal) [`ShmStream::close_in_background`], which sends [`EVENT_END`].
+//! `replay` uses [`ShmPublisher`] as a plain [`crate::sink::Sink`] (clouds from the recorded
+//! `PointCloud2`). The ROS 2 node's default prefix is [`ServiceNames::for_ros_node`] of its
+//! namespace and name.
 
 pub mod consumer;
 pub mod layout;
 pub mod publisher;
+pub mod stream;
 
 pub use consumer::{CloudSample, Consumer, SensorSample, Wake};
 pub use publisher::ShmPublisher;
+pub use stream::{ShmClosing, ShmStream};
 
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event as event_factory, publish_subscribe};
@@ -194,12 +198,22 @@ impl ShmArgs {
         &self,
         default: ServiceNames,
     ) -> Result<Option<(ServiceNames, ShmOptions)>, ShmError> {
+        self.target_with(|| Ok(default))
+    }
+
+    /// As [`Self::target`], with the default made only when it is needed (`--shm` without
+    /// `--shm-prefix`), so that a default that cannot be made (e.g. from a node name too long
+    /// for a service name) is no error when a prefix was given.
+    pub fn target_with(
+        &self,
+        default: impl FnOnce() -> Result<ServiceNames, ShmError>,
+    ) -> Result<Option<(ServiceNames, ShmOptions)>, ShmError> {
         if !self.shm {
             return Ok(None);
         }
         let names = match &self.shm_prefix {
             Some(p) => ServiceNames::new(p)?,
-            None => default,
+            None => default()?,
         };
         let opts = ShmOptions {
             buffer: self.shm_buffer as usize,
