@@ -23,6 +23,7 @@ use super::{
 use crate::case;
 use crate::msgs::PistonCommand;
 use crate::record::{McapRecorder, RecordOptions};
+use crate::shm::{ServiceNames, ShmArgs, ShmError, ShmStream};
 use crate::simulation::{Simulation, StepError};
 use crate::sink::{Frame, Sink, SinkError};
 use crate::wavemaker::Hold;
@@ -112,6 +113,10 @@ pub struct NodeArgs {
     #[arg(long, default_value_t = 1, value_name = "N",
           value_parser = clap::value_parser!(u64).range(1..))]
     pub record_particles_every: u64,
+    /// Also publish every step over shared memory (as `run --shm`); the prefix defaults to
+    /// the node's namespace and name (`/lab` + `tank` → `lab/tank/`).
+    #[command(flatten)]
+    pub shm: ShmArgs,
 }
 
 /// `isph-r replay --ros2` options: republish the recording on the node's topics.
@@ -172,6 +177,8 @@ pub enum NodeError {
     Step(#[from] StepError),
     #[error("output: {0}")]
     Sink(SinkError),
+    #[error("cannot publish on shared memory: {0}")]
+    Shm(ShmError),
     #[error("the piston subscription ended")]
     SubscriptionEnded,
     #[error("interrupted by signal {0}")]
@@ -249,11 +256,27 @@ impl PistonInput {
     }
 }
 
+/// The outputs the stepping loop fills in as it creates them, so that [`run_node`] finishes
+/// each on every way out of the loop.
+#[derive(Default)]
+struct Outputs {
+    publisher: Option<RosPublisher>,
+    recorder: Option<(PathBuf, McapRecorder)>,
+    shm: Option<ShmStream>,
+}
+
 /// Runs `isph-r node`; prints what it does and why it stopped.
 pub fn run_node(args: NodeArgs) -> ExitCode {
-    let mut publisher = None;
-    let mut recorder = None;
-    let result = run(&args, &mut publisher, &mut recorder);
+    let mut out = Outputs::default();
+    let result = run(&args, &mut out);
+    let Outputs {
+        mut publisher,
+        mut recorder,
+        shm,
+    } = out;
+    // the end event now (also after an error or a signal); the ports linger for late
+    // consumers while the other outputs are finished
+    let shm_closing = shm.map(ShmStream::close_in_background);
     let rejected = result.as_ref().map_or_else(|(_, r)| *r, |r| *r);
     let error = result.err().map(|(e, _)| e);
     if let Some(e) = &error {
@@ -277,16 +300,17 @@ pub fn run_node(args: NodeArgs) -> ExitCode {
     if let Some(p) = publisher {
         let _ = Box::new(p).finish();
     }
-    error.map_or(ExitCode::SUCCESS, |e| e.exit_code())
+    let shm_failed = shm_closing.is_some_and(|c| c.finish().is_err());
+    match error {
+        Some(e) => e.exit_code(),
+        None if shm_failed => ExitCode::from(1),
+        None => ExitCode::SUCCESS,
+    }
 }
 
 type RunResult = Result<u64, (NodeError, u64)>;
 
-fn run(
-    args: &NodeArgs,
-    publisher_slot: &mut Option<RosPublisher>,
-    recorder_slot: &mut Option<(PathBuf, McapRecorder)>,
-) -> RunResult {
+fn run(args: &NodeArgs, out: &mut Outputs) -> RunResult {
     let fail = |e: NodeError| Err((e, 0));
     let scene = match case::load(&args.case, &args.set) {
         Ok(s) => s,
@@ -333,6 +357,13 @@ fn run(
         .name
         .clone()
         .unwrap_or_else(|| default_name(&scene.name));
+    let shm = match args
+        .shm
+        .target_with(|| ServiceNames::for_ros_node(&args.namespace, &name))
+    {
+        Ok(t) => t,
+        Err(e) => return fail(NodeError::Setup(e.to_string())),
+    };
     let mut sim = Simulation::new(scene);
 
     let mut node = RosNode::new(&name, &args.namespace).map_err(|e| (e.into(), 0))?;
@@ -377,15 +408,23 @@ fn run(
             .map_err(|e| (NodeError::Setup(e.to_string()), 0))?;
         input = Some(PistonInput { rx, track, topic });
     }
-    let publisher = publisher_slot.insert(RosPublisher::new(node).map_err(|e| (e.into(), 0))?);
+    let publisher = out
+        .publisher
+        .insert(RosPublisher::new(node).map_err(|e| (e.into(), 0))?);
     if let Some(path) = &args.record {
         let opts = RecordOptions {
             particles_every: args.record_particles_every,
             ..RecordOptions::default()
         };
         match McapRecorder::create(path, sim.scene(), opts) {
-            Ok(r) => *recorder_slot = Some((path.clone(), r)),
+            Ok(r) => out.recorder = Some((path.clone(), r)),
             Err(e) => return fail(NodeError::Setup(format!("cannot record: {e}"))),
+        }
+    }
+    if let Some((names, opts)) = &shm {
+        match ShmStream::start(names, *opts, sim.scene(), sim.particles().len()) {
+            Ok(s) => out.shm = Some(s),
+            Err(e) => return fail(NodeError::Shm(e)),
         }
     }
     publisher
@@ -468,12 +507,13 @@ fn run(
                 .step
                 .saturating_sub(1)
                 .is_multiple_of(args.particles_every);
-            let rec_particles = recorder_slot
+            let rec_particles = out
+                .recorder
                 .as_ref()
                 .is_some_and(|(_, m)| m.wants_particles(r.step));
             let frame =
                 Frame::from_step(&sim, &r, wants_particles || rec_particles, rejected(&input));
-            if let Some((_, m)) = recorder_slot.as_mut() {
+            if let Some((_, m)) = out.recorder.as_mut() {
                 let mut f = frame.clone();
                 if !rec_particles {
                     f.particles = None;
@@ -488,6 +528,10 @@ fn run(
             publisher
                 .frame(&f)
                 .map_err(|e| (NodeError::Sink(e), rejected(&input)))?;
+            // every step's cloud, whatever --particles-every (it is written from the arrays)
+            if let Some(s) = out.shm.as_mut() {
+                s.publish(&f, sim.particles());
+            }
             if args.mode == Mode::Realtime {
                 let behind = start.elapsed().as_secs_f64() - sim.time() / args.rate;
                 worst_behind = worst_behind.max(behind);

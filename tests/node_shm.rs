@@ -1,0 +1,521 @@
+//! `isph-r node --shm`: the ROS 2 node publishing over iceoryx2 shared memory as `run --shm`
+//! does. The node runs in a private network namespace the test makes itself (`unshare -rn`,
+//! only lo, up), since it starts DDS; the consumer is the library's `shm::Consumer` in this
+//! test process, outside that namespace: shared memory does not go through the network, so it
+//! crosses network namespaces (checked: the node's namespace is not the test's). What the
+//! consumer received is compared with the node's own MCAP recording (`--record`, written from
+//! the `PointCloud2` message the node publishes on DDS): every cloud, bit for bit, and every
+//! sensor sample. A test that cannot make its namespace fails and says why.
+//!
+//! Every test uses its own service prefix (test name + pid): iceoryx2 services are
+//! machine-wide.
+
+use isph_r::msgs::build::point_cloud_columns;
+use isph_r::record::{self, ReplayOptions};
+use isph_r::shm::{Consumer, ServiceNames, ShmOptions, Wake};
+use isph_r::sink::{Frame, Sink, SinkError};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::{Arc, Mutex, mpsc};
+use std::time::{Duration, Instant};
+
+const CASE: &str = "tests/cases/ros2_flume.toml";
+/// Queue per consumer large enough that no cloud of these runs is dropped even when the
+/// consumer is descheduled for a while (the machine is shared); overflow is tested in
+/// tests/shm.rs.
+const BUFFER: usize = 512;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_isph-r")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = root()
+        .join("target")
+        .join("test-node-shm")
+        .join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn options() -> ShmOptions {
+    ShmOptions {
+        buffer: BUFFER,
+        ..ShmOptions::default()
+    }
+}
+
+/// A node in a private network namespace, started by [`spawn_in_netns`].
+struct NetnsRun {
+    child: Child,
+    dir: PathBuf,
+}
+
+/// Starts `script` (sh) in a new user + network namespace made with `unshare` (the program
+/// given, normally "unshare"): loopback up, and a check that lo is the only interface, before
+/// anything else runs. Returns once the namespace is there (`netns.ok` written), or an error
+/// saying why it could not be made.
+fn spawn_in_netns_with(
+    unshare: &str,
+    script: &str,
+    env: &[(&str, &str)],
+    dir: &Path,
+) -> Result<NetnsRun, String> {
+    let full = format!(
+        "set -e\n\
+         ip link set lo up\n\
+         others=$(ip -o link show | grep -v ': lo:' || true)\n\
+         if [ -n \"$others\" ]; then echo \"not a private network namespace: $others\" >&2; exit 97; fi\n\
+         readlink /proc/self/ns/net > netns.id\n\
+         echo netns-ok > netns.ok\n\
+         set +e\n\
+         {script}\n"
+    );
+    let mut c = Command::new(unshare);
+    c.args(["-rn", "sh", "-c", &full])
+        .current_dir(dir)
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("ROS_DOMAIN_ID")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let mut child = c.spawn().map_err(|e| {
+        format!("cannot create a private network namespace: running {unshare:?} failed: {e}")
+    })?;
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !dir.join("netns.ok").exists() {
+        let exited = child.try_wait().map_err(|e| e.to_string())?.is_some();
+        if exited || Instant::now() > deadline {
+            let _ = child.kill();
+            let out = child.wait_with_output().map_err(|e| e.to_string())?;
+            return Err(format!(
+                "cannot create a private network namespace with `{unshare} -rn` (exit {:?}): {}{}",
+                out.status.code(),
+                String::from_utf8_lossy(&out.stderr),
+                String::from_utf8_lossy(&out.stdout)
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(NetnsRun {
+        child,
+        dir: dir.to_path_buf(),
+    })
+}
+
+/// [`spawn_in_netns_with`] `unshare`, failing the test when there is no namespace.
+fn spawn_in_netns(script: &str, env: &[(&str, &str)], dir: &Path) -> NetnsRun {
+    spawn_in_netns_with("unshare", script, env, dir).unwrap_or_else(|e| {
+        panic!(
+            "{e}\nthe node starts DDS, so these tests run it in a private network namespace \
+             (no traffic can leave loopback); this machine must allow unprivileged user \
+             namespaces (unshare -rn)"
+        )
+    })
+}
+
+impl NetnsRun {
+    fn wait(self) -> Output {
+        let out = self.child.wait_with_output().unwrap();
+        // the node was in another network namespace than this test (and its consumer)
+        let theirs = read(&self.dir, "netns.id");
+        let ours = std::fs::read_link("/proc/self/ns/net").unwrap();
+        assert!(!theirs.trim().is_empty(), "no namespace id recorded");
+        assert_ne!(
+            theirs.trim(),
+            ours.to_string_lossy(),
+            "the node ran in the test's own network namespace"
+        );
+        out
+    }
+}
+
+fn read(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap_or_default()
+}
+
+fn rc(dir: &Path, name: &str) -> i32 {
+    read(dir, name).trim().parse().unwrap_or(-1)
+}
+
+/// Every frame of a recording (through the recorder's own reader).
+fn frames(path: &Path) -> Vec<Frame> {
+    struct Collect(Arc<Mutex<Vec<Frame>>>);
+    impl Sink for Collect {
+        fn frame(&mut self, f: &Frame) -> Result<(), SinkError> {
+            self.0.lock().unwrap().push(f.clone());
+            Ok(())
+        }
+        fn finish(self: Box<Self>) -> Result<(), SinkError> {
+            Ok(())
+        }
+    }
+    let v = Arc::new(Mutex::new(Vec::new()));
+    let opts = ReplayOptions {
+        rate: 0.0,
+        topics: vec![],
+    };
+    let sink = Collect(v.clone());
+    record::replay(path, &opts, move |_| {
+        Ok(vec![Box::new(sink) as Box<dyn Sink>])
+    })
+    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let frames = v.lock().unwrap();
+    frames.clone()
+}
+
+/// A cloud as a consumer saw it.
+#[derive(Debug, Clone, PartialEq)]
+struct Cloud {
+    step: u64,
+    time: f64,
+    x: Vec<f64>,
+    z: Vec<f64>,
+    p: Vec<f64>,
+}
+
+fn recorded_clouds(frames: &[Frame]) -> Vec<Cloud> {
+    frames
+        .iter()
+        .filter_map(|f| {
+            let pc = f.particles.as_ref()?;
+            let c = point_cloud_columns(pc).unwrap();
+            Some(Cloud {
+                step: f.step,
+                time: f.time,
+                x: c.pos.iter().map(|r| r[0]).collect(),
+                z: c.pos.iter().map(|r| r[1]).collect(),
+                p: c.p,
+            })
+        })
+        .collect()
+}
+
+/// Every received cloud equals the recorded one of the same step, bit for bit, and none is
+/// missing.
+fn same_clouds(got: &[Cloud], want: &[Cloud], who: &str) {
+    assert!(!want.is_empty(), "the recording has no clouds");
+    let steps = |c: &[Cloud]| c.iter().map(|c| c.step).collect::<Vec<_>>();
+    assert_eq!(steps(got), steps(want), "{who}: steps received");
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for (g, w) in got.iter().zip(want) {
+        let at = format!("{who}, step {}", w.step);
+        assert_eq!(g.time.to_bits(), w.time.to_bits(), "{at}: time");
+        assert_eq!(g.p.len(), w.p.len(), "{at}: particle count");
+        assert_eq!(bits(&g.p), bits(&w.p), "{at}: pressures");
+        assert_eq!(bits(&g.x), bits(&w.x), "{at}: x");
+        assert_eq!(bits(&g.z), bits(&w.z), "{at}: z");
+    }
+    // the run is not trivial: the pressure field is there
+    assert!(
+        want.last().unwrap().p.iter().any(|&p| p > 1000.0),
+        "no hydrostatic pressure in the last cloud"
+    );
+}
+
+/// The sensor samples a recording's frames hold: (step, bits of each reading, NaN where a
+/// sensor did not sample), in the case's sensor order, for the frames where any sampled.
+fn recorded_sensors(frames: &[Frame]) -> Vec<(u64, Vec<u64>)> {
+    let scene = isph_r::case::load(&root().join(CASE), &[]).unwrap();
+    let names: Vec<String> = scene
+        .sensors
+        .iter()
+        .map(|s| isph_r::sensors::Sensor::from_spec(s, &scene).name)
+        .collect();
+    assert!(names.len() >= 2, "{names:?}");
+    frames
+        .iter()
+        .filter(|f| f.readings(&names).iter().any(Option::is_some))
+        .map(|f| {
+            let v = f.readings(&names);
+            (
+                f.step,
+                v.iter().map(|x| x.unwrap_or(f64::NAN).to_bits()).collect(),
+            )
+        })
+        .collect()
+}
+
+/// What the consumer in this process collected.
+#[derive(Default)]
+struct Received {
+    clouds: Vec<Cloud>,
+    /// (step, bits of the values) per sensor sample.
+    sensors: Vec<(u64, Vec<u64>)>,
+    ended: bool,
+}
+
+/// A consumer on `prefix` in a thread of this process, connected (creating the services) before
+/// this returns; it reads until the end event or `idle` without events, sending the number of
+/// clouds so far to `progress`.
+fn consumer(
+    prefix: &str,
+    progress: Option<mpsc::Sender<usize>>,
+    idle: Duration,
+) -> std::thread::JoinHandle<Received> {
+    let names = ServiceNames::new(prefix).unwrap();
+    let (ready_tx, ready_rx) = mpsc::channel();
+    let h = std::thread::spawn(move || {
+        let c = Consumer::connect(&names, &options()).unwrap();
+        ready_tx.send(()).unwrap();
+        let mut r = Received::default();
+        let mut last = Instant::now();
+        loop {
+            let wake = c.wait(Duration::from_millis(100)).unwrap();
+            if wake != Wake::Timeout {
+                last = Instant::now();
+            }
+            while let Some(s) = c.next_cloud().unwrap() {
+                let h = *s.header();
+                assert_eq!(s.x().unwrap().len(), h.particle_count);
+                r.clouds.push(Cloud {
+                    step: h.step,
+                    time: h.time,
+                    x: s.x().unwrap().to_vec(),
+                    z: s.z().unwrap().to_vec(),
+                    p: s.pressure().unwrap().to_vec(),
+                });
+                if let Some(tx) = &progress {
+                    let _ = tx.send(r.clouds.len());
+                }
+            }
+            while let Some(s) = c.next_sensors().unwrap() {
+                let bits = s.values.iter().map(|x| x.to_bits()).collect();
+                r.sensors.push((s.header.step, bits));
+            }
+            if wake == Wake::End {
+                r.ended = true;
+                return r;
+            }
+            if last.elapsed() > idle {
+                return r;
+            }
+        }
+    });
+    ready_rx
+        .recv_timeout(Duration::from_secs(30))
+        .expect("consumer did not connect");
+    h
+}
+
+fn prefix(name: &str) -> String {
+    format!("isph_test/node_{name}_{}/", std::process::id())
+}
+
+/// The free-running node with `--shm --shm-prefix P` (and `--particles-every 5` for DDS):
+/// a consumer outside its network namespace gets every step's cloud, bit for bit what the
+/// node recorded, every sensor sample, and the end event; the node counts what it published.
+#[test]
+fn free_running_node_publishes_every_cloud_on_shm_as_it_records_them() {
+    let dir = tmp("free");
+    let p = prefix("free");
+    let c = consumer(&p, None, Duration::from_secs(60));
+    let case = root().join(CASE);
+    let script = r#"
+"$BIN" node "$CASE" --set time.end=0.5 --mode free --particles-every 5 --record node.mcap \
+    --shm --shm-prefix "$PREFIX" --shm-buffer "$BUFFER" 2> node.err
+echo $? > node.rc
+"#;
+    let buffer = BUFFER.to_string();
+    let run = spawn_in_netns(
+        script,
+        &[
+            ("BIN", bin()),
+            ("CASE", case.to_str().unwrap()),
+            ("PREFIX", &p),
+            ("BUFFER", &buffer),
+        ],
+        &dir,
+    );
+    run.wait();
+    let log = read(&dir, "node.err");
+    assert_eq!(rc(&dir, "node.rc"), 0, "{log}");
+    let got = c.join().unwrap();
+    assert!(got.ended, "no end-of-stream event\n{log}");
+    let f = frames(&dir.join("node.mcap"));
+    let want = recorded_clouds(&f);
+    // every step, although DDS got only every fifth cloud
+    assert_eq!(want.len(), f.len(), "the recording lacks clouds");
+    same_clouds(&got.clouds, &want, "consumer of node --shm");
+    let sensors = recorded_sensors(&f);
+    assert!(!sensors.is_empty(), "no sensor sampled");
+    assert_eq!(got.sensors, sensors, "sensor samples");
+    assert!(
+        log.contains(&format!("publishing on shared memory: {p}particles")),
+        "{log}"
+    );
+    assert!(
+        log.contains(&format!(
+            "published {} clouds and {} sensor samples on {p}particles",
+            want.len(),
+            sensors.len()
+        )),
+        "{log}"
+    );
+}
+
+/// Without `--shm-prefix` the node publishes under its namespace and name: `/ns` + `name` →
+/// `ns/name/`, and the root namespace `/` + `name` → `name/`.
+#[test]
+fn node_default_prefix_is_its_namespace_and_name() {
+    let pid = std::process::id();
+    let ns = format!("/isph_test_{pid}/lab");
+    let name = "tank_default";
+    let root_name = format!("isph_test_root_{pid}");
+    let runs = [
+        (ns.as_str(), name, format!("isph_test_{pid}/lab/{name}/")),
+        ("/", root_name.as_str(), format!("{root_name}/")),
+    ];
+    for (k, (ns, name, want_prefix)) in runs.iter().enumerate() {
+        assert_eq!(
+            ServiceNames::for_ros_node(ns, name).unwrap().prefix(),
+            want_prefix
+        );
+        let dir = tmp(&format!("default{k}"));
+        let c = consumer(want_prefix, None, Duration::from_secs(60));
+        let case = root().join(CASE);
+        let script = r#"
+"$BIN" node "$CASE" --set time.end=0.2 --namespace "$NS" --name "$NAME" --record node.mcap \
+    --shm --shm-buffer "$BUFFER" 2> node.err
+echo $? > node.rc
+"#;
+        let buffer = BUFFER.to_string();
+        spawn_in_netns(
+            script,
+            &[
+                ("BIN", bin()),
+                ("CASE", case.to_str().unwrap()),
+                ("NS", ns),
+                ("NAME", name),
+                ("BUFFER", &buffer),
+            ],
+            &dir,
+        )
+        .wait();
+        let log = read(&dir, "node.err");
+        assert_eq!(rc(&dir, "node.rc"), 0, "{log}");
+        assert!(
+            log.contains(&format!(
+                "publishing on shared memory: {want_prefix}particles"
+            )),
+            "{log}"
+        );
+        let got = c.join().unwrap();
+        assert!(got.ended, "{want_prefix}: no end event\n{log}");
+        same_clouds(
+            &got.clouds,
+            &recorded_clouds(&frames(&dir.join("node.mcap"))),
+            want_prefix,
+        );
+    }
+}
+
+/// SIGINT stops the node after the current step; the shared-memory stream still ends with
+/// the end event, and what the consumer got is the recording of the stopped run, every cloud.
+#[test]
+fn sigint_ends_the_node_shm_stream_cleanly() {
+    let dir = tmp("sigint");
+    let p = prefix("sigint");
+    let (tx, rx) = mpsc::channel();
+    let c = consumer(&p, Some(tx), Duration::from_secs(60));
+    let case = root().join(CASE);
+    // realtime, so the run is still going when the signal comes; the test says when (`go`)
+    let script = r#"
+"$BIN" node "$CASE" --set time.end=100 --mode realtime --record node.mcap \
+    --shm --shm-prefix "$PREFIX" --shm-buffer "$BUFFER" 2> node.err &
+NODE=$!
+while [ ! -e go ] && kill -0 $NODE 2> /dev/null; do sleep 0.05; done
+kill -INT $NODE
+wait $NODE; echo $? > node.rc
+"#;
+    let buffer = BUFFER.to_string();
+    let run = spawn_in_netns(
+        script,
+        &[
+            ("BIN", bin()),
+            ("CASE", case.to_str().unwrap()),
+            ("PREFIX", &p),
+            ("BUFFER", &buffer),
+        ],
+        &dir,
+    );
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while rx
+        .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+        .unwrap_or_else(|_| panic!("no clouds from the node\n{}", read(&dir, "node.err")))
+        < 10
+    {}
+    std::fs::write(dir.join("go"), "").unwrap();
+    run.wait();
+    let log = read(&dir, "node.err");
+    assert_eq!(rc(&dir, "node.rc"), 130, "{log}");
+    assert!(log.contains("interrupted by signal 2"), "{log}");
+    let got = c.join().unwrap();
+    assert!(got.ended, "no end event after SIGINT\n{log}");
+    let f = frames(&dir.join("node.mcap"));
+    let want = recorded_clouds(&f);
+    assert!(want.len() >= 10, "{} clouds", want.len());
+    assert!(
+        f.last().unwrap().time < 100.0 - 1.0,
+        "the run was not stopped"
+    );
+    same_clouds(&got.clouds, &want, "consumer of the interrupted node");
+    assert!(
+        log.contains(&format!("published {} clouds", want.len())),
+        "{log}"
+    );
+}
+
+/// A bad `--shm-prefix` is refused before anything starts (exit 2, as `run`), and the other
+/// shm options require `--shm`. (In a namespace all the same: were the check late, DDS would
+/// have started.)
+#[test]
+fn node_shm_options_are_checked_on_the_command_line() {
+    let dir = tmp("options");
+    let case = root().join(CASE);
+    let script = r#"
+"$BIN" node "$CASE" --shm --shm-prefix no_slash 2> prefix.err; echo $? > prefix.rc
+"$BIN" node "$CASE" --shm-prefix a/ 2> requires.err; echo $? > requires.rc
+"#;
+    spawn_in_netns(
+        script,
+        &[("BIN", bin()), ("CASE", case.to_str().unwrap())],
+        &dir,
+    )
+    .wait();
+    let err = read(&dir, "prefix.err");
+    assert_eq!(rc(&dir, "prefix.rc"), 2, "{err}");
+    assert!(err.contains("must be non-empty and end in '/'"), "{err}");
+    assert!(!err.contains("ROS 2 node"), "DDS started first: {err}");
+    let err = read(&dir, "requires.err");
+    assert_eq!(rc(&dir, "requires.rc"), 2, "{err}");
+    assert!(err.contains("--shm"), "{err}");
+}
+
+/// Without a namespace there is no test: the helper reports why, loudly.
+#[test]
+fn a_namespace_that_cannot_be_made_is_an_error_not_a_pass() {
+    let dir = tmp("netns-fail");
+    let e = spawn_in_netns_with("/nonexistent/unshare", "true", &[], &dir)
+        .err()
+        .expect("no unshare, yet a namespace");
+    assert!(
+        e.contains("cannot create a private network namespace"),
+        "{e}"
+    );
+    // an unshare that runs but makes no namespace (here: `false`) is caught too
+    let e = spawn_in_netns_with("false", "true", &[], &dir)
+        .err()
+        .expect("`false` made a namespace");
+    assert!(
+        e.contains("cannot create a private network namespace"),
+        "{e}"
+    );
+}
