@@ -11,9 +11,9 @@
 //! * latency (wake): stamp → the consumer holds the sample;
 //! * latency (read): stamp → the consumer has summed every pressure of the cloud.
 //!
-//! For scale, it also times what a serialising transport needs before the first byte leaves:
-//! building the `sensor_msgs/PointCloud2` of the cloud and CDR-encoding it (the DDS path of the
-//! node does at least this; its network hop is not measured here).
+//! For scale, it also times building the `sensor_msgs/PointCloud2` of the cloud and encoding
+//! it with this crate's CDR encoder (what `--record` does per cloud before compressing). The
+//! DDS path of the node, network hop included, is `benches/dds.rs`.
 //!
 //! Frames are paced (`PACE`) so the latency is the transport's, not a queue's. Without
 //! `--bench` (as `cargo test --all-targets` runs it) it only publishes five small frames.
