@@ -22,6 +22,7 @@ pub mod record;
 pub mod ros2;
 pub mod sensors;
 pub mod shm;
+pub mod signals;
 pub mod simulation;
 pub mod sink;
 pub mod solver;

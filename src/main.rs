@@ -10,6 +10,7 @@ use isph_r::output::RunRecorder;
 use isph_r::particles::Kind;
 use isph_r::record::{self, McapRecorder, RecordOptions, ReplayOptions};
 use isph_r::shm::{ServiceNames, ShmArgs, ShmPublisher, ShmStream};
+use isph_r::signals::stop_on_signals;
 use isph_r::sink::{CsvPlots, Frame, Sink};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -285,20 +286,6 @@ fn replay(
             ExitCode::from(1)
         }
     }
-}
-
-/// SIGINT and SIGTERM set this to the signal's number; the run loop stops at the next step.
-fn stop_on_signals() -> Arc<AtomicUsize> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let flag = Arc::new(AtomicUsize::new(0));
-    let armed = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for sig in [SIGINT, SIGTERM] {
-        // the first signal arms this, and a second one then ends the process at once
-        let _ = signal_hook::flag::register_conditional_default(sig, Arc::clone(&armed));
-        let _ = signal_hook::flag::register(sig, Arc::clone(&armed));
-        let _ = signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize);
-    }
-    flag
 }
 
 fn run(

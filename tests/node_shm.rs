@@ -473,6 +473,49 @@ wait $NODE; echo $? > node.rc
     );
 }
 
+/// SIGINT while the node still waits for its DDS subscribers (`--wait-subscribers 1`, none
+/// coming): the shared-memory stream, created before the wait, ends with the end event, and
+/// the node exits as interrupted (130) instead of waiting out `--wait-timeout` (exit 2).
+#[test]
+fn sigint_while_waiting_for_subscribers_still_ends_the_shm_stream() {
+    let dir = tmp("sigint_wait");
+    let p = prefix("sigint_wait");
+    let c = consumer(&p, None, Duration::from_secs(60));
+    let case = root().join(CASE);
+    let script = r#"
+"$BIN" node "$CASE" --wait-subscribers 1 --wait-timeout 300 \
+    --shm --shm-prefix "$PREFIX" --shm-buffer "$BUFFER" 2> node.err &
+NODE=$!
+until grep -q "publishing on shared memory" node.err || ! kill -0 $NODE 2> /dev/null; do
+  sleep 0.05
+done
+kill -INT $NODE
+wait $NODE; echo $? > node.rc
+"#;
+    let buffer = BUFFER.to_string();
+    spawn_in_netns(
+        script,
+        &[
+            ("BIN", bin()),
+            ("CASE", case.to_str().unwrap()),
+            ("PREFIX", &p),
+            ("BUFFER", &buffer),
+        ],
+        &dir,
+    )
+    .wait();
+    let log = read(&dir, "node.err");
+    assert_eq!(rc(&dir, "node.rc"), 130, "{log}");
+    assert!(
+        log.contains("interrupted by signal 2 while waiting for subscribers"),
+        "{log}"
+    );
+    let got = c.join().unwrap();
+    assert!(got.ended, "no end event after SIGINT\n{log}");
+    assert!(got.clouds.is_empty(), "clouds before the first step");
+    assert!(log.contains("published 0 clouds"), "{log}");
+}
+
 /// A bad `--shm-prefix` is refused before anything starts (exit 2, as `run`), and the other
 /// shm options require `--shm`. (In a namespace all the same: were the check late, DDS would
 /// have started.)

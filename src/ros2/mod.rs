@@ -44,6 +44,7 @@ use ros2_client::{
     qos::{Durability, History, WhenFull},
 };
 use std::net::Ipv4Addr;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// Depth of the particle cloud's keep-last history (REP-2003 sensor data: 5).
@@ -80,6 +81,8 @@ pub enum Ros2Error {
     NodeName(String),
     #[error("DDS: {0}")]
     Dds(String),
+    #[error("interrupted by signal {0} while waiting for subscribers")]
+    Interrupted(usize),
     #[error("waited {waited:.1} s for {want} subscriber(s) of {topic}, {have} matched")]
     NoSubscribers {
         topic: String,
@@ -330,12 +333,29 @@ impl RosPublisher {
     /// wait), at most `timeout`. Volatile samples published before a match are not delivered,
     /// so this is how a subscriber started at the same time misses nothing.
     pub fn wait_for_subscribers(&self, n: usize, timeout: Duration) -> Result<(), Ros2Error> {
+        self.wait_for_subscribers_or_signal(n, timeout, None)
+    }
+
+    /// As [`Self::wait_for_subscribers`], giving up with [`Ros2Error::Interrupted`] as soon as
+    /// `signal` (the flag of [`crate::signals::stop_on_signals`]) is set.
+    pub fn wait_for_subscribers_or_signal(
+        &self,
+        n: usize,
+        timeout: Duration,
+        signal: Option<&AtomicUsize>,
+    ) -> Result<(), Ros2Error> {
         if n == 0 {
             return Ok(());
         }
         let node = &self.node.node;
         let start = Instant::now();
         loop {
+            if let Some(sig) = signal
+                .map(|s| s.load(Ordering::Relaxed))
+                .filter(|&s| s != 0)
+            {
+                return Err(Ros2Error::Interrupted(sig));
+            }
             let counts = [
                 (TOPIC_CLOCK, self.clock.get_subscription_count(node)),
                 (TOPIC_STATUS, self.status.get_subscription_count(node)),

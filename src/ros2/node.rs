@@ -30,7 +30,7 @@ use crate::wavemaker::Hold;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
@@ -188,26 +188,13 @@ pub enum NodeError {
 impl NodeError {
     fn exit_code(&self) -> ExitCode {
         match self {
+            Self::Ros2(Ros2Error::Interrupted(sig)) => ExitCode::from(128 + *sig as u8),
             Self::Setup(_) | Self::Ros2(_) => ExitCode::from(2),
             Self::LockstepTimeout { .. } => ExitCode::from(3),
             Self::Interrupted(sig) => ExitCode::from(128 + *sig as u8),
             _ => ExitCode::from(1),
         }
     }
-}
-
-/// SIGINT and SIGTERM set this to the signal's number; a second one ends the process at once.
-fn stop_on_signals() -> Arc<AtomicUsize> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let flag = Arc::new(AtomicUsize::new(0));
-    for sig in [SIGINT, SIGTERM] {
-        let _ = signal_hook::flag::register_conditional_default(
-            sig,
-            Arc::new(std::sync::atomic::AtomicBool::new(false)),
-        );
-        let _ = signal_hook::flag::register_usize(sig, Arc::clone(&flag), sig as usize);
-    }
-    flag
 }
 
 /// A node name from a case name: `isph_` and the name's letters, digits and `_`.
@@ -311,6 +298,9 @@ pub fn run_node(args: NodeArgs) -> ExitCode {
 type RunResult = Result<u64, (NodeError, u64)>;
 
 fn run(args: &NodeArgs, out: &mut Outputs) -> RunResult {
+    // from the start, as `run`: a signal during the set-up or the wait for subscribers also
+    // stops cleanly (the outputs made so far finished, the shared-memory end event sent)
+    let signal = crate::signals::stop_on_signals();
     let fail = |e: NodeError| Err((e, 0));
     let scene = match case::load(&args.case, &args.set) {
         Ok(s) => s,
@@ -428,12 +418,12 @@ fn run(args: &NodeArgs, out: &mut Outputs) -> RunResult {
         }
     }
     publisher
-        .wait_for_subscribers(
+        .wait_for_subscribers_or_signal(
             args.wait_subscribers,
             Duration::from_secs_f64(args.wait_timeout.max(0.0)),
+            Some(&signal),
         )
         .map_err(|e| (e.into(), 0))?;
-    let signal = stop_on_signals();
     eprintln!(
         "{}: stepping to t = {end} s, mode {:?}, piston from {:?}",
         sim.scene().name,

@@ -289,10 +289,14 @@ impl Default for ServiceNames {
 pub(crate) type PubSub = publish_subscribe::PortFactory<Ipc, [u8], ()>;
 pub(crate) type EventService = event_factory::PortFactory<Ipc>;
 
-pub(crate) fn node(role: &str) -> Result<Node<Ipc>, ShmError> {
-    // iceoryx2 logs a warning when no config file exists (the defaults are what we want);
-    // IOX2_LOG_LEVEL still overrides
+/// iceoryx2 logs a warning when no config file exists (the defaults are what we want), on
+/// the first use of its global config; `IOX2_LOG_LEVEL` still overrides.
+fn quiet_log() {
     set_log_level_from_env_or(LogLevel::Error);
+}
+
+pub(crate) fn node(role: &str) -> Result<Node<Ipc>, ShmError> {
+    quiet_log();
     let name = NodeName::new(role).map_err(|e| ShmError::Node(format!("{role}: {e:?}")))?;
     NodeBuilder::new()
         .name(&name)
@@ -336,6 +340,7 @@ pub(crate) fn open_events(node: &Node<Ipc>, name: &str) -> Result<EventService, 
 /// created; calling it before creating ports makes a restart after a crash independent of
 /// that default.
 pub fn remove_dead_nodes() -> usize {
+    quiet_log();
     let mut removed = 0;
     let _ = Node::<Ipc>::list(Config::global_config(), |state| {
         if let NodeState::Dead(view) = state
