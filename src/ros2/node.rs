@@ -13,8 +13,9 @@
 //!   per wall second); when the solver falls behind by more than [`BEHIND_REPORT`] it says so
 //!   (at most once a second).
 //!
-//! SIGINT or SIGTERM stops the run after the current step: a final `/isph/status`, the
-//! recording finalised, exit status 128 + signal.
+//! SIGINT or SIGTERM stops the run after the current step (or the wait for subscribers): a
+//! final `/isph/status`, the recording finalised, the shared-memory end event (`--shm`), exit
+//! status 128 + signal.
 
 use super::piston::{CommandTrack, PistonLimits, command_of};
 use super::{

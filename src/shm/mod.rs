@@ -52,7 +52,7 @@
 //!   ([`Consumer::wait`] does); from then on, what was queued for it stays readable after the
 //!   publisher has gone. So that a consumer slow to look still gets a short stream, the
 //!   publisher keeps its ports open [`publisher::LINGER`] (0.5 s) after the end event when
-//!   anyone subscribes (`run` does it while it writes its other outputs).
+//!   anyone subscribes (`run` and `node` do it while they write their other outputs).
 //!
 //! # Front ends
 //!
