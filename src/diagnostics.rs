@@ -124,6 +124,10 @@ pub enum Containment {
     BehindPiston { particle: usize, x: f64, face: f64 },
 }
 
+/// How far past a wall surface a particle may be and still count as on it, m: the wall clamp
+/// puts particles exactly on the surface, which round-off leaves up to ~1e-19 m beyond.
+const WALL_TOLERANCE: f64 = 1e-12;
+
 /// Checks every fluid particle against the water domain: finite, on the water side of every
 /// wall surface (`half_planes`: a point on the surface and the outward normal, as in
 /// [`crate::solver::Config::half_planes`]) and in front of the piston face (when there is one).
@@ -141,7 +145,7 @@ pub fn check_containment(
         }
         for &(q, n) in half_planes {
             let depth = (x - q[0]) * n[0] + (y - q[1]) * n[1];
-            if depth > 0.0 {
+            if depth > WALL_TOLERANCE {
                 return Err(Containment::InsideWall {
                     particle: i,
                     x,

@@ -2,11 +2,11 @@
 //! the water stays still and only the top layer is flagged as free surface.
 //!
 //! The resting state is a discrete equilibrium: the kinetic energy stays at round-off
-//! (≈ 1e-17 ρgd³, measured). Resolution: Δx = 5 mm in 0.3 m of water (60 layers). The remaining
-//! pressure error is the
-//! p = 0 condition imposed at the centres of the top-layer particles, half a spacing below the
-//! water's surface: an offset of ρgΔx/2 everywhere, first order in Δx (≈ 2.8 % L2 at
-//! Δx = 10 mm, 1.4 % at 5 mm, measured).
+//! (≈ 1e-17 ρgd³, measured). Resolution: Δx = 5 mm in 0.3 m of water (60 layers). The surface
+//! rows put p = 0 half a spacing above the top-layer particles, at the water's surface
+//! (`pressure.surface_condition = "extrapolated"`), and the interior pressure's L2 error is
+//! below 1e-4 (measured; the test asks for 1e-3; with p = 0 at the particles' centres, the seed's condition, it was
+//! an offset of ρgΔx/2 everywhere: 2.8 % at Δx = 10 mm, 1.4 % at 5 mm).
 
 use isph_r::Simulation;
 use isph_r::case;
@@ -73,10 +73,10 @@ fn hydrostatic_tank_stays_at_rest_for_two_seconds() {
     // After 2 s at rest, and on average over the run. Single steps can spike when a surface
     // flag flips (the worst values are printed above and reported in the README).
     assert!(
-        final_l2 < 0.02,
+        final_l2 < 1e-3,
         "interior pressure L2 error at 2 s: {final_l2}"
     );
-    assert!(mean_l2 < 0.02, "mean interior pressure L2 error: {mean_l2}");
+    assert!(mean_l2 < 1e-3, "mean interior pressure L2 error: {mean_l2}");
     assert!(worst_ke < 1e-4, "kinetic energy {worst_ke} of rho g d^3");
     assert_eq!(
         final_misflag, 0,

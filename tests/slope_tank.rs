@@ -75,10 +75,11 @@ fn still_water(angle: f64) -> (f64, f64, f64, f64) {
 fn still_water_against_a_vertical_slope_wall_stays_at_rest() {
     let (ke, _, p, runup) = still_water(90.0);
     assert!(ke < 1e-10, "kinetic energy {ke}");
-    // 0.2 m below the still level: ρ g 0.2 = 1962 Pa, less the Δx/2 offset of the p = 0 surface
-    let expect = 1000.0 * 9.81 * (0.2 - 0.5 * 0.0125);
+    // 0.2 m below the still level: ρ g 0.2 = 1962 Pa (with p = 0 at the surface particles'
+    // centres, pressure.surface_condition = "centre", it read ρgΔx/2 = 61 Pa less)
+    let expect = 1000.0 * 9.81 * 0.2;
     assert!(
-        (p - expect).abs() < 0.02 * expect,
+        (p - expect).abs() < 0.005 * expect,
         "slope pressure {p} Pa, expected {expect}"
     );
     assert!(runup.abs() < 1e-9, "run-up of still water {runup}");
@@ -91,9 +92,9 @@ fn still_water_against_30_and_150_degree_slopes_stays_at_rest() {
         // 1 mm/s would be a visible drift over a run; the seam leaves about 1e-5 m/s
         assert!(u < 1e-3, "{angle}°: a particle reached {u} m/s");
         assert!(ke < 1e-8, "{angle}°: kinetic energy {ke}");
-        let expect = 1000.0 * 9.81 * (0.2 - 0.5 * 0.0125);
+        let expect = 1000.0 * 9.81 * 0.2;
         assert!(
-            (p - expect).abs() < 0.03 * expect,
+            (p - expect).abs() < 0.01 * expect,
             "{angle}°: slope pressure {p} Pa, expected {expect}"
         );
         assert!(

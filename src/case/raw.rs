@@ -47,6 +47,8 @@
 //! integration_points = 8     # M, default 8 (provisional), integer in [4, 64]
 //! gamma = 0.1                # default 0.1 (seed, provisional), in [0, 1)
 //! centre_term = "interpolated"   # "interpolated" | "particle", default interpolated
+//! surface_condition = "extrapolated"  # p = 0 half a spacing beyond the surface particles
+//!                                # ("extrapolated", default) or at their centres ("centre")
 //! interpolation = "mls"          # "mls" | "shepard", default mls
 //! [pressure.free_surface]        # optional; default five_condition with its defaults
 //! method = "five_condition"      # "five_condition" | "position_divergence", default five_condition
@@ -102,7 +104,7 @@
 //! boundary layers); sensors inside the tank; sensor names unique; snapshots within the run.
 //! Every float must be finite.
 
-pub use super::scene::WallCondition;
+pub use super::scene::{SurfaceCondition, WallCondition};
 use serde::{Deserialize, Serialize};
 
 /// A whole case file.
@@ -219,6 +221,8 @@ pub struct RawPressure {
     pub smoothing: Option<bool>,
     /// How the wall rows discretise seed Eq. 5: "extrapolated" (Adami 2012) or "wls".
     pub wall_condition: Option<WallCondition>,
+    /// Where the surface rows put p = 0: "extrapolated" (half a spacing out) or "centre".
+    pub surface_condition: Option<SurfaceCondition>,
 }
 
 /// `[pressure.free_surface] method = "..."`

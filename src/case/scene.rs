@@ -187,6 +187,19 @@ pub struct PressureScheme {
     /// MLS smoothing of the solved pressure before the corrector (MLPG_R practice).
     pub smoothing: bool,
     pub wall_condition: WallCondition,
+    pub surface_condition: SurfaceCondition,
+}
+
+/// Where the free-surface rows put p = 0.
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SurfaceCondition {
+    /// Half a spacing beyond the surface particle along the outward normal (the surface of
+    /// the water the particle stands for): p_i + (Δx/2) n·∇p_i = 0, n along −∇p of the last
+    /// step ([`crate::solver::ppe`]).
+    Extrapolated,
+    /// At the surface particle's centre, p_i = 0 (the seed's condition).
+    Centre,
 }
 
 /// How the wall rows discretise the Neumann condition of seed Eq. 5.

@@ -69,6 +69,11 @@ pub mod defaults {
     /// side-wall/free-surface corners develop a motion that grows by ×10 every 0.3 s; with
     /// the extrapolated rows the kinetic energy stays below 1e-4 ρgd³ for 2 s (README).
     pub const WALL_CONDITION: crate::case::WallCondition = crate::case::WallCondition::Extrapolated;
+    /// `pressure.surface_condition`: p = 0 half a spacing beyond the surface particles. With
+    /// p = 0 at their centres (the seed's condition) the hydrostatic pressure is ρgΔx/2 low
+    /// everywhere (2 % at the probe of the resting tank at Δx = 10 mm; 0.004 % extrapolated).
+    pub const SURFACE_CONDITION: crate::case::SurfaceCondition =
+        crate::case::SurfaceCondition::Extrapolated;
     /// `pressure.centre_term`. Provisional: MLPG_R practice (interpolated centre value).
     pub const CENTRE_TERM: CentreTerm = CentreTerm::Interpolated;
     /// `pressure.interpolation`. Provisional: MLS (first-order consistent) rather than Shepard.
@@ -775,6 +780,9 @@ fn pressure(c: &mut Checker, p: Option<&RawPressure>) -> Option<PressureScheme> 
         wall_condition: p
             .and_then(|p| p.wall_condition)
             .unwrap_or(d::WALL_CONDITION),
+        surface_condition: p
+            .and_then(|p| p.surface_condition)
+            .unwrap_or(d::SURFACE_CONDITION),
     })
 }
 
@@ -1407,6 +1415,7 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
             free_surface: Some(free_surface),
             smoothing: Some(pressure.smoothing),
             wall_condition: Some(pressure.wall_condition),
+            surface_condition: Some(pressure.surface_condition),
         }),
         solver: Some(solver),
         effects: Some(RawEffects {

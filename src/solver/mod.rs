@@ -53,6 +53,8 @@ pub struct Config {
     pub nu: Option<f64>,
     /// Wall rows in the extrapolated (Adami 2012) form rather than the WLS normal derivative.
     pub wall_extrapolated: bool,
+    /// Surface rows put p = 0 half a spacing beyond the particle rather than at it.
+    pub surface_extrapolated: bool,
     /// Tank bounds [x0, x1, y0, y1], m.
     pub bounds: [f64; 4],
     /// The water domain as half-planes (point on the wall surface, outward normal): a fluid
@@ -85,6 +87,8 @@ impl Config {
             nu: scene.effects.viscosity.map(|v| v.nu),
             bounds: [b.x[0], b.x[1], b.y[0], b.y[1]],
             half_planes: scene.tank.half_planes(),
+            surface_extrapolated: scene.pressure.surface_condition
+                == crate::case::SurfaceCondition::Extrapolated,
             wall_extrapolated: scene.pressure.wall_condition
                 == crate::case::WallCondition::Extrapolated,
         }

@@ -114,7 +114,12 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
             row.clear();
             match ps.kind[i] {
                 Kind::Fluid if ps.free_surface[i] => {
-                    row.push((i as u32, scale_dirichlet));
+                    if !(cfg.surface_extrapolated
+                        && surface_row(ps, ws_ref, cfg, i, scale_dirichlet, row))
+                    {
+                        row.clear();
+                        row.push((i as u32, scale_dirichlet));
+                    }
                     *b = 0.0;
                 }
                 Kind::Fluid => {
@@ -151,6 +156,86 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
     }
     ws.rows = rows;
     ws.rhs = rhs;
+}
+
+/// The row of a free-surface particle with p = 0 imposed half a spacing beyond it along the
+/// outward normal rather than at its centre: p_i + (Δx/2) n·∇p_i = 0, linear extrapolation
+/// to the surface of the water the particle stands for (a particle on a lattice fills the
+/// square of side Δx around it; the seed imposes p = 0 at its centre, which puts the
+/// pressure ρgΔx/2 low everywhere below a resting surface). The gradient is the corrected one
+/// of the corrector, ∇p_i = B_i⁻¹ Σ_j V_j (p_j − p_i) ∇_iW_ij (Bonet & Lok 1999), so a linear
+/// field satisfies the row exactly. The normal is that of the surface as an isobar,
+/// n = −∇p/|∇p| with the last step's pressure: the kernel-sum gradient, the usual surface
+/// normal, tilts at a wall (the wall's own particles stand above the water) and that tilt
+/// set the resting tank's top corners moving. False — and the caller imposes p_i = 0 — where
+/// B_i is near singular (a splash) or the last step's gradient is below 1 % of ρg (falling
+/// water, where p ≈ 0 anyway).
+fn surface_row(
+    ps: &Particles,
+    ws: &Workspace,
+    cfg: &Config,
+    i: usize,
+    scale: f64,
+    row: &mut Vec<(u32, f64)>,
+) -> bool {
+    let k = &cfg.kernel;
+    let xi = ps.pos[i];
+    let (mut b00, mut b01, mut b10, mut b11) = (0.0, 0.0, 0.0, 0.0);
+    let mut g = [0.0; 2];
+    for &j in ws.nbr.of(i) {
+        let j = j as usize;
+        let d = sub(xi, ps.pos[j]);
+        let c = k.dw_over_r(norm(d)) * ps.vol[j];
+        if c == 0.0 {
+            continue;
+        }
+        let gw = [c * d[0], c * d[1]];
+        let dp = ps.p[j] - ps.p[i];
+        g[0] += dp * gw[0];
+        g[1] += dp * gw[1];
+        b00 -= gw[0] * d[0];
+        b01 -= gw[0] * d[1];
+        b10 -= gw[1] * d[0];
+        b11 -= gw[1] * d[1];
+    }
+    let det = b00 * b11 - b01 * b10;
+    if det <= 0.25 {
+        return false;
+    }
+    // the last step's pressure gradient; the surface is its isobar p = 0
+    let gp = [
+        (b11 * g[0] - b01 * g[1]) / det,
+        (-b10 * g[0] + b00 * g[1]) / det,
+    ];
+    let gn = norm(gp);
+    if gn < 0.01 * cfg.rho0 * norm(cfg.gravity) {
+        return false;
+    }
+    let n = [-gp[0] / gn, -gp[1] / gn];
+    // m = δ Bᵀ⁻¹ n, so that δ n·B⁻¹ v = m·v
+    let delta = 0.5 * cfg.dx;
+    let m = [
+        delta * (b11 * n[0] - b10 * n[1]) / det,
+        delta * (-b01 * n[0] + b00 * n[1]) / det,
+    ];
+    row.clear();
+    let mut diag = 1.0;
+    for &j in ws.nbr.of(i) {
+        let j = j as usize;
+        let d = sub(xi, ps.pos[j]);
+        let c = k.dw_over_r(norm(d)) * ps.vol[j];
+        if c == 0.0 {
+            continue;
+        }
+        let w = m[0] * c * d[0] + m[1] * c * d[1];
+        row.push((j as u32, scale * w));
+        diag -= w;
+    }
+    if diag <= 1.0 {
+        return false;
+    }
+    row.push((i as u32, scale * diag));
+    true
 }
 
 /// Guard on an interior row: the diagonal must be negative and carry at least 30 % of the

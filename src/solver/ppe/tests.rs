@@ -26,6 +26,7 @@ pub(crate) fn test_config(dx: f64, interp: Interpolation, centre: CentreTerm) ->
         bounds: [-1.0, 2.0, -1.0, 2.0],
         half_planes: Vec::new(),
         wall_extrapolated: false,
+        surface_extrapolated: false,
     }
 }
 
