@@ -13,9 +13,9 @@
 //!   complete the support near a wall.
 //! * **Energy** per metre of tank width: kinetic ½ρV|u|² and potential −ρV g·r of the fluid
 //!   particles (the potential of gravity g, zero at the origin).
-//! * **Piston power**: the force of the piston face on the water, Σ p_i Δx over its wall
+//! * **Piston power**: the force of the piston face on the water, Σ p_i Δx over its wet wall
 //!   particles (the pressure on a face of length Δx each, pushing along −n, n the wall's
-//!   outward normal), times the face's velocity.
+//!   outward normal; p < 0 is a dry particle above the water), times the face's velocity.
 
 use crate::kernel::Kernel;
 use crate::neighbors::NeighborLists;
@@ -59,8 +59,9 @@ pub fn piston_power(ps: &Particles) -> f64 {
         .map(|i| {
             let [nx, ny] = ps.normal[i];
             let [u, w] = ps.vel[i];
-            // force on the water p Δx (−n), times the wall's velocity
-            -ps.p[i] * ps.dx * (nx * u + ny * w)
+            // force on the water p Δx (−n), times the wall's velocity; a wall particle above
+            // the water carries the hydrostatic line continued (p < 0), and is dry
+            -ps.p[i].max(0.0) * ps.dx * (nx * u + ny * w)
         })
         .sum()
 }

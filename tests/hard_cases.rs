@@ -195,3 +195,38 @@ fn sloshing_near_resonance_stays_finite_and_contained() {
 fn sloshing_near_resonance_volume_and_energy() {
     sloshing(Judge::All);
 }
+
+/// Without particle shifting the swaying tank's particles pile onto each other (a kernel sum
+/// 146 times the lattice's by 6 s, measured before the check existed) while the run went on;
+/// the sanity checks now stop it, saying where and when, with the last good state kept.
+#[test]
+fn a_collapsing_tank_is_stopped_not_run_on() {
+    let text = std::fs::read_to_string("cases/sloshing.toml")
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("shifting"))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let scene = case::from_str(
+        &text,
+        Path::new("cases"),
+        &[
+            "particles.spacing=0.01".into(),
+            "output.snapshots=[]".into(),
+        ],
+    )
+    .unwrap();
+    assert!(scene.effects.shifting.is_none());
+    let mut sim = Simulation::new(scene);
+    let e = sim
+        .run_until(10.0, |_, _| {})
+        .expect_err("the unshifted sloshing tank collapses");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("sanity checks") && msg.contains("collapsed"),
+        "{msg}"
+    );
+    // the state kept is the one before the failed step, and it is finite
+    assert!((sim.time() - e.time).abs() < 1e-12);
+    assert!(sim.particles().pos.iter().flatten().all(|v| v.is_finite()));
+}

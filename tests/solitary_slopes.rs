@@ -5,7 +5,10 @@
 //! Each must run to the end — the sanity-check stage stops a run in which a fluid particle
 //! crosses the piston or a wall, so finishing is the "no particle passes through" check — with
 //! a finite pressure history that records the impact (a peak well above hydrostatic) and then
-//! falls back towards hydrostatic, and a run-up well above the still level.
+//! falls back towards hydrostatic, and a run-up well above the still level. The maximum run-up
+//! is held to the references of `tests/data/solitary_runup.csv` at H/d = 0.2, as issue 3 asks:
+//! within 15 % of Su & Mirie (1980) on the vertical wall and within 25 % of Synolakis (1987) on
+//! the 30° slope (the 150° overhang has no closed form).
 
 use isph_r::Simulation;
 use isph_r::case;
@@ -87,8 +90,26 @@ fn run(angle: u32) -> Outcome {
     o
 }
 
+/// R/d at H/d = 0.2 from `tests/data/solitary_runup.csv`: (vertical wall, 30° slope).
+fn reference_runup() -> (f64, f64) {
+    let text = std::fs::read_to_string("tests/data/solitary_runup.csv").unwrap();
+    let row: Vec<f64> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.trim().parse().unwrap())
+                .collect::<Vec<f64>>()
+        })
+        .find(|r| (r[0] - 0.2).abs() < 1e-9)
+        .expect("a row for H/d = 0.2");
+    (row[1], row[2])
+}
+
 #[test]
 fn solitary_wave_on_30_90_and_150_degree_slopes() {
+    let (vertical, slope_30) = reference_runup();
     let hydrostatic = 1000.0 * 9.81 * 0.2;
     for angle in [30, 90, 150] {
         let o = run(angle);
@@ -104,5 +125,22 @@ fn solitary_wave_on_30_90_and_150_degree_slopes() {
         );
         // H = 0.05 m; every slope lifts the water well above the still level
         assert!(o.runup > 0.05, "{angle}°: run-up {} m", o.runup);
+        let r = o.runup / 0.25;
+        let gate = match angle {
+            90 => Some(("Su & Mirie (1980)", vertical, 0.15)),
+            30 => Some(("Synolakis (1987)", slope_30, 0.25)),
+            _ => None,
+        };
+        if let Some((name, reference, tol)) = gate {
+            eprintln!(
+                "{angle}°: run-up R/d = {r:.3} against {name} {reference:.3} ({:+.1} %)",
+                100.0 * (r / reference - 1.0)
+            );
+            assert!(
+                (r / reference - 1.0).abs() <= tol,
+                "{angle}°: run-up R/d = {r:.3}, {name} {reference:.3}: more than {:.0} % apart",
+                100.0 * tol
+            );
+        }
     }
 }

@@ -43,6 +43,16 @@ pub enum StageFailure {
         y0: f64,
     },
     #[error(
+        "the water collapsed at particle {particle}, ({x:.4}, {y:.4}) m: its kernel sum is {alpha:.2} times that of the initial lattice (more than {limit}): particles are piling onto each other"
+    )]
+    Collapsed {
+        particle: usize,
+        alpha: f64,
+        limit: f64,
+        x: f64,
+        y: f64,
+    },
+    #[error(
         "fluid particle {particle} passed through the piston: at ({x:.4}, {y:.4}) m, piston face at x = {face:.4} m"
     )]
     ThroughPiston {
@@ -52,6 +62,10 @@ pub enum StageFailure {
         face: f64,
     },
 }
+
+/// The kernel-sum density ratio beyond which the sanity checks call the water collapsed. The
+/// cases of `cases/` stay below 1.2 (the square dam break's overturning jet reaches 1.15).
+const COLLAPSE_ALPHA: f64 = 2.0;
 
 /// One stage of the step.
 pub trait Stage: Send {
@@ -297,6 +311,21 @@ impl Pipeline {
         }));
         stages.push(stage("sanity checks", |ps, ws, cfg, _| {
             check(ps, cfg)?;
+            // water that packs twice as densely as it started has collapsed: without shifting,
+            // the swaying tank piled particles 146-fold and ran on (measured), and nothing
+            // else stopped it
+            if let Some(i) = ps
+                .fluid()
+                .find(|&i| ws.alpha.get(i).is_some_and(|&a| a > COLLAPSE_ALPHA))
+            {
+                return Err(StageFailure::Collapsed {
+                    particle: i,
+                    alpha: ws.alpha[i],
+                    limit: COLLAPSE_ALPHA,
+                    x: ps.pos[i][0],
+                    y: ps.pos[i][1],
+                });
+            }
             // no fluid particle may be behind the piston face (after the wall clamp)
             if let Some(face) = ws.piston_face {
                 let tol = 1e-3 * ps.dx;
