@@ -2,8 +2,8 @@
 //!
 //! Particles are binned into square cells of side ≥ the search radius; a particle's
 //! neighbours lie in its own and the eight surrounding cells. The grid is rebuilt every step
-//! (a counting sort, O(N)); neighbour lists are filled in parallel into per-particle vectors
-//! that keep their capacity, so a step allocates nothing once the lists have grown.
+//! (a counting sort, O(N)); neighbour lists are filled in parallel, block by block, into
+//! vectors that keep their capacity, so a step allocates nothing once the lists have grown.
 
 use rayon::prelude::*;
 
@@ -106,44 +106,74 @@ impl CellGrid {
     }
 }
 
+/// Particles per block of the neighbour lists: each block's lists are stored back to back in
+/// one vector that keeps its capacity from step to step.
+const BLOCK: usize = 256;
+
 /// Neighbour lists within a fixed radius, one per particle, excluding the particle itself.
+///
+/// Stored in blocks of [`BLOCK`] consecutive particles: block b's lists lie back to back in
+/// `data[b]`, particle i's at `data[i / BLOCK][begin[i]..end[i]]`. A block is filled by one
+/// thread, so the rebuild is parallel without a counting pass, the lists of neighbouring
+/// particles are contiguous in memory (one stream for the loops that walk them), and the
+/// storage grows only when a block's total exceeds every earlier step's (not when one
+/// particle's list does).
 #[derive(Debug, Default)]
 pub struct NeighborLists {
     pub radius: f64,
-    lists: Vec<Vec<u32>>,
+    data: Vec<Vec<u32>>,
+    begin: Vec<u32>,
+    end: Vec<u32>,
 }
 
 impl NeighborLists {
     /// Rebuilds all lists for `pos` within `radius` using `grid` (built with cell ≥ radius).
     pub fn rebuild(&mut self, grid: &CellGrid, pos: &[[f64; 2]], radius: f64) {
         self.radius = radius;
-        self.lists.resize_with(pos.len(), Vec::new);
-        self.lists.par_iter_mut().enumerate().for_each(|(i, list)| {
-            list.clear();
-            grid.for_each_near(pos, pos[i], radius, |j| {
-                if j != i {
-                    list.push(j as u32);
+        let n = pos.len();
+        self.data.resize_with(n.div_ceil(BLOCK), Vec::new);
+        self.begin.resize(n, 0);
+        self.end.resize(n, 0);
+        self.data
+            .par_iter_mut()
+            .zip(self.begin.par_chunks_mut(BLOCK))
+            .zip(self.end.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, ((list, begin), end))| {
+                list.clear();
+                for (k, (s, e)) in begin.iter_mut().zip(end.iter_mut()).enumerate() {
+                    let i = b * BLOCK + k;
+                    *s = list.len() as u32;
+                    grid.for_each_near(pos, pos[i], radius, |j| {
+                        if j != i {
+                            list.push(j as u32);
+                        }
+                    });
+                    *e = list.len() as u32;
                 }
             });
-        });
     }
 
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {
-        &self.lists[i]
+        &self.data[i / BLOCK][self.begin[i] as usize..self.end[i] as usize]
     }
 
     pub fn len(&self) -> usize {
-        self.lists.len()
+        self.begin.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.lists.is_empty()
+        self.begin.is_empty()
     }
 
     /// Total number of (directed) neighbour pairs.
     pub fn pairs(&self) -> usize {
-        self.lists.iter().map(Vec::len).sum()
+        self.begin
+            .iter()
+            .zip(&self.end)
+            .map(|(b, e)| (e - b) as usize)
+            .sum()
     }
 }
 

@@ -20,7 +20,7 @@ pub enum Kind {
 }
 
 /// The particle cloud. All columns have the same length; index i is one particle in all.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Default, Serialize, Deserialize)]
 pub struct Particles {
     /// Position, m.
     pub pos: Vec<[f64; 2]>,
@@ -45,6 +45,45 @@ pub struct Particles {
     pub dx: f64,
     /// The wall and dummy particles that move with the piston wave maker (empty without one).
     pub piston: Vec<u32>,
+}
+
+/// `clone_from` column by column, so that copying into an existing cloud (the step's roll-back
+/// copy, a restored state) reuses its buffers instead of allocating new ones (a derived
+/// `Clone` would replace them).
+impl Clone for Particles {
+    fn clone(&self) -> Self {
+        let mut c = Self::default();
+        c.clone_from(self);
+        c
+    }
+
+    fn clone_from(&mut self, s: &Self) {
+        // exhaustive, so a new column cannot be forgotten here
+        let Self {
+            pos,
+            vel,
+            p,
+            vol,
+            kind,
+            normal,
+            surface_offset,
+            parent,
+            free_surface,
+            dx,
+            piston,
+        } = self;
+        pos.clone_from(&s.pos);
+        vel.clone_from(&s.vel);
+        p.clone_from(&s.p);
+        vol.clone_from(&s.vol);
+        kind.clone_from(&s.kind);
+        normal.clone_from(&s.normal);
+        surface_offset.clone_from(&s.surface_offset);
+        parent.clone_from(&s.parent);
+        free_surface.clone_from(&s.free_surface);
+        *dx = s.dx;
+        piston.clone_from(&s.piston);
+    }
 }
 
 impl Particles {

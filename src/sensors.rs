@@ -159,31 +159,42 @@ impl Sensor {
     }
 }
 
+/// A probe's candidates and their interpolation weights.
+type ProbeScratch = (Vec<u32>, Vec<(u32, f64)>);
+
+thread_local! {
+    /// The probe's candidates and weights, kept per thread so a sample allocates nothing once
+    /// they have grown.
+    static PROBE_SCRATCH: std::cell::RefCell<ProbeScratch> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
+
 /// Pressure at `x` from the particles around it; 0 when no fluid is within the support.
 pub fn probe_pressure(ps: &Particles, ws: &Workspace, cfg: &Config, x: [f64; 2]) -> f64 {
-    let mut cand = Vec::new();
-    let mut wet = false;
-    ws.grid
-        .for_each_near(&ps.pos, x, cfg.kernel.support(), |j| {
-            wet |= ps.kind[j] == Kind::Fluid;
-            cand.push(j as u32);
-        });
-    if !wet {
-        return 0.0;
-    }
-    let mut w = Vec::new();
-    if !weights(
-        Interpolation::Mls,
-        &cfg.kernel,
-        x,
-        &cand,
-        &ps.pos,
-        &ps.vol,
-        &mut w,
-    ) {
-        return 0.0;
-    }
-    w.iter()
-        .map(|&(s, wt)| wt * ps.p[cand[s as usize] as usize])
-        .sum()
+    PROBE_SCRATCH.with_borrow_mut(|(cand, w)| {
+        cand.clear();
+        let mut wet = false;
+        ws.grid
+            .for_each_near(&ps.pos, x, cfg.kernel.support(), |j| {
+                wet |= ps.kind[j] == Kind::Fluid;
+                cand.push(j as u32);
+            });
+        if !wet {
+            return 0.0;
+        }
+        if !weights(
+            Interpolation::Mls,
+            &cfg.kernel,
+            x,
+            cand,
+            &ps.pos,
+            &ps.vol,
+            w,
+        ) {
+            return 0.0;
+        }
+        w.iter()
+            .map(|&(s, wt)| wt * ps.p[cand[s as usize] as usize])
+            .sum()
+    })
 }

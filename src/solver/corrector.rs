@@ -95,37 +95,50 @@ pub fn correct(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock) 
 /// p = 0 and walls keep their solved values. Linear pressure fields are left unchanged, so the
 /// hydrostatic field is not biased; odd–even noise, which the ISPH_R operator (a difference of
 /// smooth interpolants) controls only weakly, is removed before the gradient is taken.
-pub fn smooth_pressure(ps: &mut Particles, ws: &Workspace, cfg: &Config) {
+pub fn smooth_pressure(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
     use super::interp::weights;
+    use super::ppe::{ROW_BLOCK, RowBlock, Scratch};
     let n = ps.len();
+    ws.blocks
+        .resize_with(n.div_ceil(ROW_BLOCK), RowBlock::default);
+    let mut blocks = std::mem::take(&mut ws.blocks);
+    let mut smoothed = std::mem::take(&mut ws.p_smooth);
+    smoothed.resize(n, 0.0);
     let ps_ref: &Particles = ps;
-    let smoothed: Vec<f64> = (0..n)
-        .into_par_iter()
-        .map_init(
-            || (Vec::new(), Vec::new()),
-            |(cand, w): &mut (Vec<u32>, Vec<(u32, f64)>), i| {
-                if ps_ref.kind[i] != Kind::Fluid || ps_ref.free_surface[i] {
-                    return ps_ref.p[i];
-                }
-                cand.clear();
-                cand.push(i as u32);
-                cand.extend_from_slice(ws.nbr.of(i));
-                if !weights(
-                    cfg.interp,
-                    &cfg.kernel,
-                    ps_ref.pos[i],
-                    cand,
-                    &ps_ref.pos,
-                    &ps_ref.vol,
-                    w,
-                ) {
-                    return ps_ref.p[i];
-                }
-                w.iter()
-                    .map(|&(s, wt)| wt * ps_ref.p[cand[s as usize] as usize])
-                    .sum()
-            },
-        )
-        .collect();
+    let nbr = &ws.nbr;
+    blocks
+        .par_iter_mut()
+        .zip(smoothed.par_chunks_mut(ROW_BLOCK))
+        .enumerate()
+        .for_each(|(bk, (block, out))| {
+            let Scratch { cand, w, .. } = &mut block.scratch;
+            for (k, o) in out.iter_mut().enumerate() {
+                let i = bk * ROW_BLOCK + k;
+                *o = if ps_ref.kind[i] != Kind::Fluid || ps_ref.free_surface[i] {
+                    ps_ref.p[i]
+                } else {
+                    cand.clear();
+                    cand.push(i as u32);
+                    cand.extend_from_slice(nbr.of(i));
+                    if weights(
+                        cfg.interp,
+                        &cfg.kernel,
+                        ps_ref.pos[i],
+                        cand,
+                        &ps_ref.pos,
+                        &ps_ref.vol,
+                        w,
+                    ) {
+                        w.iter()
+                            .map(|&(s, wt)| wt * ps_ref.p[cand[s as usize] as usize])
+                            .sum()
+                    } else {
+                        ps_ref.p[i]
+                    }
+                };
+            }
+        });
     ps.p.copy_from_slice(&smoothed);
+    ws.blocks = blocks;
+    ws.p_smooth = smoothed;
 }

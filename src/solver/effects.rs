@@ -61,7 +61,13 @@ pub fn predict_viscosity(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
 /// n = −∇C/|∇C| (Lind et al. 2012), so the surface is not pushed outward. Shifts are capped at
 /// 0.2h. Fields are not Taylor-corrected after the shift (the pressure is solved afresh each
 /// step; the velocity correction of Xu et al. 2009 eq. 34 is left out, a small O(δr) error).
-pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, coefficient: f64) {
+pub fn shift(
+    ps: &mut Particles,
+    ws: &mut Workspace,
+    cfg: &Config,
+    clock: &Clock,
+    coefficient: f64,
+) {
     let k = &cfg.kernel;
     let support = k.support();
     let dt = clock.dt;
@@ -75,11 +81,15 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
         ..
     } = ps;
     let (vel, vol, kind, fs) = (&*vel, &*vol, &*kind, &*free_surface);
-    let deltas: Vec<[f64; 2]> = (0..pos.len())
-        .into_par_iter()
-        .map(|i| {
+    // the shifts into a workspace buffer (reused from step to step)
+    let mut deltas = std::mem::take(&mut ws.delta);
+    deltas.resize(pos.len(), [0.0; 2]);
+    let pos_r: &[[f64; 2]] = pos;
+    deltas.par_iter_mut().enumerate().for_each(|(i, out)| {
+        let pos = pos_r;
+        *out = 'shift: {
             if kind[i] != Kind::Fluid {
-                return [0.0; 2];
+                break 'shift [0.0; 2];
             }
             let xi = pos[i];
             let mut gc = [0.0; 2];
@@ -109,14 +119,15 @@ pub fn shift(ps: &mut Particles, ws: &Workspace, cfg: &Config, clock: &Clock, co
                 dr = [dr[0] * cap / len, dr[1] * cap / len];
             }
             dr
-        })
-        .collect();
+        };
+    });
     pos.par_iter_mut()
         .zip(deltas.par_iter())
         .for_each(|(x, d)| {
             x[0] += d[0];
             x[1] += d[1];
         });
+    ws.delta = deltas;
 }
 
 /// Keeps fluid particles in front of the wall surface (a position clamp in the spirit of the
@@ -267,18 +278,26 @@ pub fn time_step(
 /// components are swapped, as in an elastic collision of equal masses). Contributions are
 /// computed from the velocities before the stage, so the result does not depend on order,
 /// and momentum is conserved pair by pair.
-pub fn collide(ps: &mut Particles, ws: &Workspace, cfg: &Config, distance: f64, restitution: f64) {
+pub fn collide(
+    ps: &mut Particles,
+    ws: &mut Workspace,
+    cfg: &Config,
+    distance: f64,
+    restitution: f64,
+) {
     let dmin = distance * cfg.dx;
     let f = 0.5 * (1.0 + restitution);
     let Particles { pos, vel, kind, .. } = ps;
     let (pos, kind) = (&*pos, &*kind);
     let old: &[[f64; 2]] = vel;
-    let dv: Vec<[f64; 2]> = (0..pos.len())
-        .into_par_iter()
-        .map(|i| {
+    // the velocity changes into a workspace buffer (reused from step to step)
+    let mut dv = std::mem::take(&mut ws.delta);
+    dv.resize(pos.len(), [0.0; 2]);
+    dv.par_iter_mut().enumerate().for_each(|(i, out)| {
+        *out = 'dv: {
             let mut acc = [0.0; 2];
             if kind[i] != Kind::Fluid {
-                return acc;
+                break 'dv acc;
             }
             for &j in ws.nbr.of(i) {
                 let j = j as usize;
@@ -298,10 +317,11 @@ pub fn collide(ps: &mut Particles, ws: &Workspace, cfg: &Config, distance: f64, 
                 }
             }
             acc
-        })
-        .collect();
+        };
+    });
     vel.par_iter_mut().zip(dv.par_iter()).for_each(|(v, d)| {
         v[0] += d[0];
         v[1] += d[1];
     });
+    ws.delta = dv;
 }

@@ -22,15 +22,61 @@ pub fn weights(
     vol: &[f64],
     out: &mut Vec<(u32, f64)>,
 ) -> bool {
+    weights_by(
+        method,
+        kernel,
+        x,
+        cand.len(),
+        |s| pos[cand[s] as usize],
+        |s| vol[cand[s] as usize],
+        out,
+    )
+}
+
+/// [`weights`] over candidates already gathered into contiguous arrays (`pos[s]`, `vol[s]` of
+/// slot s): the same arithmetic in the same order, so the same bits, without the indirection.
+/// The pressure assembly evaluates M + 1 points over one particle's candidates and gathers
+/// them once.
+pub fn weights_gathered(
+    method: Interpolation,
+    kernel: &Kernel,
+    x: [f64; 2],
+    pos: &[[f64; 2]],
+    vol: &[f64],
+    out: &mut Vec<(u32, f64)>,
+) -> bool {
+    weights_by(method, kernel, x, pos.len(), |s| pos[s], |s| vol[s], out)
+}
+
+#[inline(always)]
+fn weights_by(
+    method: Interpolation,
+    kernel: &Kernel,
+    x: [f64; 2],
+    n: usize,
+    pos: impl Fn(usize) -> [f64; 2],
+    vol: impl Fn(usize) -> f64,
+    out: &mut Vec<(u32, f64)>,
+) -> bool {
     out.clear();
     let inv_h = 1.0 / kernel.h;
+    // Candidates certainly outside the support are skipped before the square root: past
+    // r² > (2h(1 + 1e-12))² the kernel is zero whatever the rounding of r and q.
+    let outside = {
+        let s = kernel.support() * (1.0 + 1e-12);
+        s * s
+    };
     let mut sum = 0.0;
     let (mut m00, mut m01, mut m02, mut m11, mut m12, mut m22) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    for (slot, &j) in cand.iter().enumerate() {
-        let pj = pos[j as usize];
+    for slot in 0..n {
+        let pj = pos(slot);
         let (dx, dy) = (pj[0] - x[0], pj[1] - x[1]);
-        let r = (dx * dx + dy * dy).sqrt();
-        let w = kernel.w(r) * vol[j as usize];
+        let r2 = dx * dx + dy * dy;
+        if r2 > outside {
+            continue;
+        }
+        let r = r2.sqrt();
+        let w = kernel.w(r) * vol(slot);
         if w <= 0.0 {
             continue;
         }
@@ -49,7 +95,7 @@ pub fn weights(
     if out.is_empty() {
         return false;
     }
-    if method == Interpolation::MlsQuadratic && quadratic(kernel, x, cand, pos, out) {
+    if method == Interpolation::MlsQuadratic && quadratic(kernel, x, &pos, out) {
         return true;
     }
     if method != Interpolation::Shepard {
@@ -63,7 +109,7 @@ pub fn weights(
         if det > 1e-3 * m00 * m00 * m00 {
             let (c0, c1, c2) = (c00 / det, c01 / det, c02 / det);
             for (slot, w) in out.iter_mut() {
-                let pj = pos[cand[*slot as usize] as usize];
+                let pj = pos(*slot as usize);
                 let (a, b) = ((pj[0] - x[0]) * inv_h, (pj[1] - x[1]) * inv_h);
                 *w *= c0 + c1 * a + c2 * b;
             }
@@ -82,14 +128,13 @@ pub fn weights(
 fn quadratic(
     kernel: &Kernel,
     x: [f64; 2],
-    cand: &[u32],
-    pos: &[[f64; 2]],
+    pos: &impl Fn(usize) -> [f64; 2],
     out: &mut [(u32, f64)],
 ) -> bool {
     use nalgebra::{Matrix6, Vector6};
     let inv_h = 1.0 / kernel.h;
     let basis = |j: u32| {
-        let p = pos[cand[j as usize] as usize];
+        let p = pos(j as usize);
         let (a, b) = ((p[0] - x[0]) * inv_h, (p[1] - x[1]) * inv_h);
         Vector6::new(1.0, a, b, a * a, a * b, b * b)
     };

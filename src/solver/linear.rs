@@ -47,6 +47,19 @@ impl Csr {
         self.row_ptr.push(self.col.len());
     }
 
+    /// Appends rows already sorted by column without duplicates: `len[k]` entries of
+    /// `entries` for each row k, in order.
+    pub fn extend_rows(&mut self, entries: &[(u32, f64)], len: &[u32]) {
+        self.col.extend(entries.iter().map(|e| e.0));
+        self.val.extend(entries.iter().map(|e| e.1));
+        let mut end = *self.row_ptr.last().unwrap();
+        for &l in len {
+            end += l as usize;
+            self.row_ptr.push(end);
+        }
+        debug_assert_eq!(end, self.col.len());
+    }
+
     pub fn nnz(&self) -> usize {
         self.col.len()
     }
@@ -158,8 +171,12 @@ impl LinearSolver {
 
     /// ILU(0): incomplete LU on the pattern of A (Saad 2003, Algorithm 10.4).
     fn setup_ilu0(&mut self, a: &Csr) {
-        self.ilu.clone_from(a);
+        // copied column by column into the kept buffers (a derived clone_from would allocate)
         let m = &mut self.ilu;
+        m.n = a.n;
+        m.row_ptr.clone_from(&a.row_ptr);
+        m.col.clone_from(&a.col);
+        m.val.clone_from(&a.val);
         self.ilu_diag.clear();
         self.ilu_diag.extend((0..m.n).map(|i| {
             let (c, _) = m.row(i);

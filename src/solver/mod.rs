@@ -130,7 +130,13 @@ pub struct Workspace {
     pub matrix: Csr,
     pub rhs: Vec<f64>,
     pub solution: Vec<f64>,
-    pub rows: Vec<Vec<(u32, f64)>>,
+    /// The assembly's row blocks and per-block scratch (see [`ppe::RowBlock`]).
+    pub blocks: Vec<ppe::RowBlock>,
+    /// Smoothed pressure (scratch of the MLS smoothing), Pa.
+    pub p_smooth: Vec<f64>,
+    /// Per-particle displacement or velocity change of the shifting and collision stages
+    /// (scratch).
+    pub delta: Vec<[f64; 2]>,
     pub solve: SolveStats,
     /// Solves the iterative method failed and the direct fallback completed.
     pub fallback_solves: u64,

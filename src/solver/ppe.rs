@@ -37,18 +37,51 @@
 //!
 //! All rows are scaled to units of Pa/m² so that one residual norm weighs them alike.
 
-use super::interp::weights;
+use super::interp::weights_gathered;
 use super::{Clock, Config, Workspace, dot, norm, sub};
 use crate::case::CentreTerm;
 use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
-/// Thread-local scratch for row assembly.
+/// Rows per assembly block: a block is assembled by one thread into its own buffers.
+pub const ROW_BLOCK: usize = 256;
+
+/// Scratch of one row: the candidates (the particle and its neighbours), gathered positions
+/// and volumes, interpolation weights and accumulated coefficients.
 #[derive(Default)]
-struct Scratch {
-    cand: Vec<u32>,
-    w: Vec<(u32, f64)>,
-    coef: Vec<f64>,
+pub struct Scratch {
+    pub cand: Vec<u32>,
+    pub pos: Vec<[f64; 2]>,
+    pub vol: Vec<f64>,
+    pub w: Vec<(u32, f64)>,
+    pub coef: Vec<f64>,
+}
+
+/// One block of [`ROW_BLOCK`] consecutive rows, kept in the workspace from step to step so
+/// the assembly allocates nothing once the buffers have grown: the rows' entries back to back
+/// (sorted by column, duplicates summed) with their lengths, and the block's scratch.
+#[derive(Default)]
+pub struct RowBlock {
+    pub entries: Vec<(u32, f64)>,
+    pub len: Vec<u32>,
+    pub scratch: Scratch,
+}
+
+/// Sorts the entries of one row (`entries[start..]`) by column and sums duplicates in place,
+/// as [`super::linear::Csr::push_row`] does.
+fn compact_row(entries: &mut Vec<(u32, f64)>, start: usize) {
+    entries[start..].sort_unstable_by_key(|e| e.0);
+    let mut out = start;
+    for k in start..entries.len() {
+        let e = entries[k];
+        if out > start && entries[out - 1].0 == e.0 {
+            entries[out - 1].1 += e.1;
+        } else {
+            entries[out] = e;
+            out += 1;
+        }
+    }
+    entries.truncate(out);
 }
 
 /// Fills `ws.alpha_star`: the kernel-sum density ratio at the predicted positions
@@ -97,59 +130,74 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
     ws.alpha_star = out;
 }
 
-/// Assembles the pressure system into `ws.matrix` and `ws.rhs`.
+/// Assembles the pressure system into `ws.matrix` and `ws.rhs`: rows in parallel, block by
+/// block into the workspace's [`RowBlock`]s, then copied into the compressed-row matrix.
 pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock) {
     let n = ps.len();
     let dt = clock.dt;
     ws.rhs.resize(n, 0.0);
-    ws.rows.resize_with(n, Vec::new);
-    let mut rows = std::mem::take(&mut ws.rows);
+    ws.blocks
+        .resize_with(n.div_ceil(ROW_BLOCK), RowBlock::default);
+    let mut blocks = std::mem::take(&mut ws.blocks);
     let mut rhs = std::mem::take(&mut ws.rhs);
     let ws_ref: &Workspace = ws;
     let scale_dirichlet = 1.0 / (cfg.dx * cfg.dx);
-    rows.par_iter_mut()
-        .zip(rhs.par_iter_mut())
+    blocks
+        .par_iter_mut()
+        .zip(rhs.par_chunks_mut(ROW_BLOCK))
         .enumerate()
-        .for_each_init(Scratch::default, |sc, (i, (row, b))| {
-            row.clear();
-            match ps.kind[i] {
-                Kind::Fluid if ps.free_surface[i] => {
-                    row.push((i as u32, scale_dirichlet));
-                    *b = 0.0;
-                }
-                Kind::Fluid => {
-                    *b = rankine_row(ps, ws_ref, cfg, dt, i, sc, row);
-                    if !diagonal_is_sound(row, i) {
-                        row.clear();
-                        row.push((i as u32, scale_dirichlet));
+        .for_each(|(bk, (block, rhs))| {
+            let RowBlock {
+                entries,
+                len,
+                scratch: sc,
+            } = block;
+            entries.clear();
+            len.clear();
+            for (k, b) in rhs.iter_mut().enumerate() {
+                let i = bk * ROW_BLOCK + k;
+                let start = entries.len();
+                match ps.kind[i] {
+                    Kind::Fluid if ps.free_surface[i] => {
+                        entries.push((i as u32, scale_dirichlet));
                         *b = 0.0;
                     }
-                }
-                Kind::Wall => *b = wall_row(ps, ws_ref, cfg, i, row),
-                Kind::Dummy => {
-                    let w = ps.parent[i] as usize;
-                    row.push((i as u32, scale_dirichlet));
-                    if ws_ref.wet[w] {
-                        row.push((w as u32, -scale_dirichlet));
-                        // p_d = p_w + ρ(g − a_w)·(x_d − x_w), a_w the wall's acceleration
-                        let (u1, u0) = (ps.vel[w], ws_ref.v_old[w]);
-                        let g = [
-                            cfg.gravity[0] - (u1[0] - u0[0]) / dt,
-                            cfg.gravity[1] - (u1[1] - u0[1]) / dt,
-                        ];
-                        *b = scale_dirichlet * cfg.rho0 * dot(g, sub(ps.pos[i], ps.pos[w]));
-                    } else {
-                        *b = 0.0;
+                    Kind::Fluid => {
+                        *b = rankine_row(ps, ws_ref, cfg, dt, i, sc, entries);
+                        if !diagonal_is_sound(&entries[start..], i) {
+                            entries.truncate(start);
+                            entries.push((i as u32, scale_dirichlet));
+                            *b = 0.0;
+                        }
+                    }
+                    Kind::Wall => *b = wall_row(ps, ws_ref, cfg, i, entries),
+                    Kind::Dummy => {
+                        let w = ps.parent[i] as usize;
+                        entries.push((i as u32, scale_dirichlet));
+                        if ws_ref.wet[w] {
+                            entries.push((w as u32, -scale_dirichlet));
+                            // p_d = p_w + ρ(g − a_w)·(x_d − x_w), a_w the wall's acceleration
+                            let (u1, u0) = (ps.vel[w], ws_ref.v_old[w]);
+                            let g = [
+                                cfg.gravity[0] - (u1[0] - u0[0]) / dt,
+                                cfg.gravity[1] - (u1[1] - u0[1]) / dt,
+                            ];
+                            *b = scale_dirichlet * cfg.rho0 * dot(g, sub(ps.pos[i], ps.pos[w]));
+                        } else {
+                            *b = 0.0;
+                        }
                     }
                 }
+                compact_row(entries, start);
+                len.push((entries.len() - start) as u32);
             }
         });
     let m = &mut ws.matrix;
     m.clear(n);
-    for row in rows.iter_mut() {
-        m.push_row(row);
+    for block in &blocks {
+        m.extend_rows(&block.entries, &block.len);
     }
-    ws.rows = rows;
+    ws.blocks = blocks;
     ws.rhs = rhs;
 }
 
@@ -180,10 +228,20 @@ fn rankine_row(
     sc: &mut Scratch,
     row: &mut Vec<(u32, f64)>,
 ) -> f64 {
-    let Scratch { cand, w, coef } = sc;
+    let Scratch {
+        cand,
+        pos,
+        vol,
+        w,
+        coef,
+    } = sc;
     cand.clear();
     cand.push(i as u32);
     cand.extend_from_slice(ws.nbr.of(i));
+    pos.clear();
+    pos.extend(cand.iter().map(|&j| ps.pos[j as usize]));
+    vol.clear();
+    vol.extend(cand.iter().map(|&j| ps.vol[j as usize]));
     coef.clear();
     coef.resize(cand.len(), 0.0);
     let m = cfg.m_points;
@@ -195,7 +253,7 @@ fn rankine_row(
         let th = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) * inv_m;
         let nk = [th.cos(), th.sin()];
         let xk = [xi[0] + r * nk[0], xi[1] + r * nk[1]];
-        if !weights(cfg.interp, &cfg.kernel, xk, cand, &ps.pos, &ps.vol, w) {
+        if !weights_gathered(cfg.interp, &cfg.kernel, xk, pos, vol, w) {
             continue;
         }
         let mut u = [0.0; 2];
@@ -209,7 +267,7 @@ fn rankine_row(
     }
     match cfg.centre {
         CentreTerm::Interpolated => {
-            weights(cfg.interp, &cfg.kernel, xi, cand, &ps.pos, &ps.vol, w);
+            weights_gathered(cfg.interp, &cfg.kernel, xi, pos, vol, w);
             for &(s, wt) in w.iter() {
                 coef[s as usize] -= wt;
             }

@@ -1,0 +1,142 @@
+//! No allocation inside a step (issue 8, part 3): once the buffers have grown, a step of the
+//! physics pipeline allocates nothing, whatever the particle count and the number of steps.
+//!
+//! A counting `#[global_allocator]` wraps the system allocator and counts every allocation
+//! (alloc, alloc_zeroed, realloc) on every thread while counting is switched on. The scenes
+//! are stepped inside a local rayon pool's `install`, as a front end that owns its pool does:
+//! a parallel loop started from outside the pool goes through rayon's global injector queue,
+//! a crossbeam `Injector` that allocates a new block of 63 job slots every 63 injections
+//! (≈ 30 parallel loops a step: one allocation every two steps or so). Inside `install` the
+//! loops are pushed onto the worker's own deque, whose buffer keeps its capacity; rayon then
+//! allocates nothing either.
+//!
+//! What still allocates, on purpose, and is asserted exactly here: a step's `StepReport`
+//! carries the readings of the scene's sensors in a `Vec` the caller takes (one allocation a
+//! step when the scene has sensors, none without). The direct LU fallback (faer's sparse LU,
+//! taken only when BiCGSTAB fails) allocates its factorisation; it does not run in these
+//! scenes, which the test checks.
+
+use isph_r::Simulation;
+use isph_r::case;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static COUNT: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            COUNT.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            COUNT.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            COUNT.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations over `steps` steps after `warm` warm-up steps, on a 2-thread pool; with
+/// `moving`, every counted step must have iterated in the pressure solve (the BiCGSTAB loop
+/// ran). The count is process-wide, so the tests of this file take turns (the harness runs
+/// them on threads).
+fn allocations(scene: case::Scene, warm: usize, steps: usize, moving: bool) -> usize {
+    static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut sim = Simulation::new(scene);
+        for _ in 0..warm {
+            sim.step_towards(f64::INFINITY).unwrap();
+        }
+        let mut reports = Vec::with_capacity(steps);
+        COUNT.store(0, Ordering::SeqCst);
+        COUNTING.store(true, Ordering::SeqCst);
+        for _ in 0..steps {
+            reports.push(sim.step_towards(f64::INFINITY).unwrap());
+        }
+        COUNTING.store(false, Ordering::SeqCst);
+        assert_eq!(sim.fallback_solves(), 0, "the LU fallback ran");
+        assert!(
+            !moving || reports.iter().all(|r| r.solver_iterations > 0),
+            "a step without a pressure solve: the scene is too quiet to test"
+        );
+        drop(reports);
+        COUNT.load(Ordering::SeqCst)
+    })
+}
+
+/// The solitary flume with every optional stage on (viscosity, damping, shifting, collision,
+/// the piston), at spacing `dx`, with or without its wave gauge.
+fn flume(dx: f64, sensors: bool) -> case::Scene {
+    let mut set = vec![
+        format!("particles.spacing={dx}"),
+        "tank.length=2.0".into(),
+        "fluid_block.0.x=[0.1, 2.0]".into(),
+        "sensor.0.x=1.0".into(),
+        r#"effects.viscosity={ kind = "laminar", nu = 1.0e-6 }"#.into(),
+        r#"effects.collision={ kind = "ma_zhou_2009", distance = 0.5, restitution = 1.0 }"#.into(),
+        r#"effects.damping={ kind = "sponge", x_start = 1.5, x_end = 2.0, strength = 10.0 }"#
+            .into(),
+    ];
+    if !sensors {
+        set.push("sensor=[]".into());
+    }
+    case::load(Path::new("cases/solitary_flume.toml"), &set).unwrap()
+}
+
+#[test]
+fn a_step_allocates_nothing_at_any_size_or_length() {
+    for dx in [0.025, 0.0125] {
+        let scene = flume(dx, false);
+        assert!(scene.sensors.is_empty());
+        for steps in [3, 9] {
+            let n = allocations(scene.clone(), 10, steps, true);
+            assert_eq!(n, 0, "{n} allocations in {steps} steps at spacing {dx} m");
+        }
+    }
+}
+
+#[test]
+fn with_sensors_only_the_report_allocates() {
+    // the flume's wave gauge, and the hydrostatic tank's pressure probe (the tank is at rest:
+    // its solves converge on the warm start without iterating)
+    let flume = flume(0.025, true);
+    let tank = case::load(
+        Path::new("cases/hydrostatic.toml"),
+        &["particles.spacing=0.02".into(), "time.dt_max=1e-3".into()],
+    )
+    .unwrap();
+    for (scene, moving) in [(flume, true), (tank, false)] {
+        assert_eq!(scene.sensors.len(), 1);
+        for steps in [3, 9] {
+            let n = allocations(scene.clone(), 10, steps, moving);
+            assert_eq!(
+                n, steps,
+                "{n} allocations in {steps} steps of '{}': one a step (the report's readings) expected",
+                scene.name
+            );
+        }
+    }
+}
