@@ -110,6 +110,8 @@ pub struct LinearSolver {
     work: Vec<Vec<f64>>,
     ilu: Csr,
     ilu_diag: Vec<usize>,
+    /// For the row being factorised: position + 1 of each of its columns (0: not in the row).
+    ilu_slot: Vec<usize>,
     inv_diag: Vec<f64>,
 }
 
@@ -120,6 +122,7 @@ impl LinearSolver {
             work: Vec::new(),
             ilu: Csr::default(),
             ilu_diag: Vec::new(),
+            ilu_slot: Vec::new(),
             inv_diag: Vec::new(),
         }
     }
@@ -184,8 +187,18 @@ impl LinearSolver {
                 + c.binary_search(&(i as u32))
                     .expect("ILU(0) needs a stored diagonal")
         }));
+        // Row i's columns are scattered into `slot` (position + 1) so that each update
+        // row_i[j] -= l_ik row_k[j] finds j in row i by one look-up instead of a merge of the
+        // two sorted rows: the same updates in the same order (k ascending, then j), so the
+        // same bits, without the merge's unpredictable branches.
+        let slot = &mut self.ilu_slot;
+        slot.clear();
+        slot.resize(m.n, 0);
         for i in 0..m.n {
             let (start, end) = (m.row_ptr[i], m.row_ptr[i + 1]);
+            for p in start..end {
+                slot[m.col[p] as usize] = p + 1;
+            }
             for kk in start..end {
                 let k = m.col[kk] as usize;
                 if k >= i {
@@ -197,21 +210,16 @@ impl LinearSolver {
                 }
                 let lik = m.val[kk] / dk;
                 m.val[kk] = lik;
-                // row_i[j] -= lik * row_k[j] for j > k in both patterns (merge of sorted lists)
-                let (mut p, mut q) = (kk + 1, self.ilu_diag[k] + 1);
-                let qend = m.row_ptr[k + 1];
-                while p < end && q < qend {
-                    let (cp, cq) = (m.col[p], m.col[q]);
-                    if cp == cq {
-                        m.val[p] -= lik * m.val[q];
-                        p += 1;
-                        q += 1;
-                    } else if cp < cq {
-                        p += 1;
-                    } else {
-                        q += 1;
+                // row_i[j] -= lik * row_k[j] for j > k in both patterns
+                for q in self.ilu_diag[k] + 1..m.row_ptr[k + 1] {
+                    let p = slot[m.col[q] as usize];
+                    if p != 0 {
+                        m.val[p - 1] -= lik * m.val[q];
                     }
                 }
+            }
+            for p in start..end {
+                slot[m.col[p] as usize] = 0;
             }
             if m.val[self.ilu_diag[i]] == 0.0 {
                 m.val[self.ilu_diag[i]] = 1e-30;
@@ -220,31 +228,35 @@ impl LinearSolver {
     }
 
     /// z = M⁻¹ r.
-    fn precondition(&self, kind: Preconditioner, r: &[f64], z: &mut [f64]) {
+    fn precondition(&self, kind: Preconditioner, rhs: &[f64], z: &mut [f64]) {
         match kind {
             Preconditioner::Jacobi => {
                 z.par_iter_mut()
-                    .zip(r.par_iter())
+                    .zip(rhs.par_iter())
                     .zip(self.inv_diag.par_iter())
                     .for_each(|((z, r), d)| *z = r * d);
             }
             Preconditioner::Ilu0 => {
                 let m = &self.ilu;
                 // forward: L y = r (unit lower)
+                // (each row's terms in column order, as slices: no bounds check on the factor)
                 for i in 0..m.n {
-                    let mut s = r[i];
-                    for kk in m.row_ptr[i]..self.ilu_diag[i] {
-                        s -= m.val[kk] * z[m.col[kk] as usize];
+                    let r = m.row_ptr[i]..self.ilu_diag[i];
+                    let mut s = rhs[i];
+                    for (&c, &v) in m.col[r.clone()].iter().zip(&m.val[r]) {
+                        s -= v * z[c as usize];
                     }
                     z[i] = s;
                 }
                 // backward: U z = y
                 for i in (0..m.n).rev() {
+                    let d = self.ilu_diag[i];
+                    let r = d + 1..m.row_ptr[i + 1];
                     let mut s = z[i];
-                    for kk in self.ilu_diag[i] + 1..m.row_ptr[i + 1] {
-                        s -= m.val[kk] * z[m.col[kk] as usize];
+                    for (&c, &v) in m.col[r.clone()].iter().zip(&m.val[r]) {
+                        s -= v * z[c as usize];
                     }
-                    z[i] = s / m.val[self.ilu_diag[i]];
+                    z[i] = s / m.val[d];
                 }
             }
         }

@@ -55,6 +55,8 @@ pub struct Scratch {
     pub vol: Vec<f64>,
     pub w: Vec<(u32, f64)>,
     pub coef: Vec<f64>,
+    /// The unit normals n_k of the M circle points (computed once, not per row).
+    pub circle: Vec<[f64; 2]>,
 }
 
 /// One block of [`ROW_BLOCK`] consecutive rows, kept in the workspace from step to step so
@@ -234,6 +236,7 @@ fn rankine_row(
         vol,
         w,
         coef,
+        circle,
     } = sc;
     cand.clear();
     cand.push(i as u32);
@@ -248,10 +251,15 @@ fn rankine_row(
     let r = cfg.r_i;
     let xi = ps.pos[i];
     let inv_m = 1.0 / m as f64;
+    if circle.len() != m {
+        circle.clear();
+        circle.extend((0..m).map(|k| {
+            let th = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) * inv_m;
+            [th.cos(), th.sin()]
+        }));
+    }
     let mut div = 0.0;
-    for k in 0..m {
-        let th = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) * inv_m;
-        let nk = [th.cos(), th.sin()];
+    for &nk in circle.iter() {
         let xk = [xi[0] + r * nk[0], xi[1] + r * nk[1]];
         if !weights_gathered(cfg.interp, &cfg.kernel, xk, pos, vol, w) {
             continue;
