@@ -35,8 +35,22 @@ const BASE_N: f64 = 10_800.0;
 const BASE_SPACING: f64 = 0.0125;
 const WARM_STEPS: usize = 5;
 
+/// Time the calling thread has been on a CPU, ns (Linux `/proc/thread-self/schedstat`).
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
 struct Run {
     particles: usize,
+    /// CPU time of the pool's thread over the timed steps (one-thread runs: all the work runs
+    /// there, so unlike the wall time it does not count the time other processes held the
+    /// core; the number to compare across runs on a loaded machine).
+    cpu: Option<Duration>,
     fluid: usize,
     steps: usize,
     threads: usize,
@@ -108,11 +122,15 @@ fn measure(scene: &case::Scene, threads: usize, work: f64, smoke: bool) -> Run {
         }
         let before = sim.stage_timings();
         let mut iterations = 0;
+        let cpu0 = thread_cpu_ns();
         let start = Instant::now();
         for _ in 0..steps {
             iterations += sim.step_towards(f64::INFINITY).unwrap().solver_iterations;
         }
         let wall = start.elapsed();
+        let cpu = (threads == 1)
+            .then(|| Some(Duration::from_nanos(thread_cpu_ns()? - cpu0?)))
+            .flatten();
         let stages = sim
             .stage_timings()
             .into_iter()
@@ -122,6 +140,7 @@ fn measure(scene: &case::Scene, threads: usize, work: f64, smoke: bool) -> Run {
         let ws = sim.workspace();
         Run {
             particles: n,
+            cpu,
             fluid: sim.particles().count(isph_r::particles::Kind::Fluid),
             steps,
             threads,
@@ -158,9 +177,11 @@ fn main() {
         let sc = scene(target);
         let one = measure(&sc, 1, work, smoke);
         eprintln!(
-            "{} particles, 1 thread: {:.0} µs/step",
+            "{} particles, 1 thread: {:.0} µs/step ({:.0} µs CPU)",
             one.particles,
-            one.us_per_step()
+            one.us_per_step(),
+            one.cpu
+                .map_or(f64::NAN, |c| c.as_secs_f64() * 1e6 / one.steps as f64)
         );
         let two = measure(&sc, 2, work, smoke);
         eprintln!(
@@ -190,19 +211,23 @@ fn main() {
     );
     let _ = writeln!(
         md,
-        "| particles (fluid) | steps | µs/step 1 thread | µs/step 2 threads | 1t/2t | ns/particle-step 2t | solver iterations/step | non-solver µs/step 1t / 2t | non-solver ns/particle-step 2t | non-solver bytes/step (model) | at 36 GB/s µs | non-solver / bandwidth floor 2t |"
+        "| particles (fluid) | steps | µs/step 1 thread (CPU) | µs/step 2 threads | 1t/2t | ns/particle-step 2t | solver iterations/step | non-solver µs/step 1t / 2t | non-solver ns/particle-step 2t | non-solver bytes/step (model) | at 36 GB/s µs | non-solver / bandwidth floor 2t |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (a, b) in &runs {
         let floor = b.bytes() / BANDWIDTH * 1e6;
         let _ = writeln!(
             md,
-            "| {} ({}) | {} / {} | {:.0} | {:.0} | {:.2} | {:.0} | {:.1} | {:.0} / {:.0} | {:.0} | {:.2e} | {:.0} | {:.1}× |",
+            "| {} ({}) | {} / {} | {:.0} ({}) | {:.0} | {:.2} | {:.0} | {:.1} | {:.0} / {:.0} | {:.0} | {:.2e} | {:.0} | {:.1}× |",
             a.particles,
             a.fluid,
             a.steps,
             b.steps,
             a.us_per_step(),
+            a.cpu.map_or("–".into(), |c| format!(
+                "{:.0}",
+                c.as_secs_f64() * 1e6 / a.steps as f64
+            )),
             b.us_per_step(),
             a.us_per_step() / b.us_per_step(),
             b.us_per_step() * 1e3 / b.particles as f64,
