@@ -187,10 +187,11 @@ impl LinearSolver {
                 + c.binary_search(&(i as u32))
                     .expect("ILU(0) needs a stored diagonal")
         }));
-        // Row i's columns are scattered into `slot` (position + 1) so that each update
-        // row_i[j] -= l_ik row_k[j] finds j in row i by one look-up instead of a merge of the
-        // two sorted rows: the same updates in the same order (k ascending, then j), so the
-        // same bits, without the merge's unpredictable branches.
+        // Row i's columns are scattered into `slot` (position + 1; the pointer array `iw` of
+        // Saad's ILU0 routine, 2003, §10.3) so that each update row_i[j] -= l_ik row_k[j] finds
+        // j in row i by one look-up instead of a merge of the two sorted rows: the same updates
+        // in the same order (k ascending, then j), so the same bits, without the merge's
+        // unpredictable branches.
         let slot = &mut self.ilu_slot;
         slot.clear();
         slot.resize(m.n, 0);
