@@ -5,10 +5,11 @@
 //! (alloc, alloc_zeroed, realloc) on every thread while counting is switched on. The scenes
 //! are stepped inside a local rayon pool's `install`, as a front end that owns its pool does:
 //! a parallel loop started from outside the pool goes through rayon's global injector queue,
-//! a crossbeam `Injector` that allocates a new block of 63 job slots every 63 injections
-//! (≈ 30 parallel loops a step: one allocation every two steps or so). Inside `install` the
-//! loops are pushed onto the worker's own deque, whose buffer keeps its capacity; rayon then
-//! allocates nothing either.
+//! a crossbeam `Injector` that allocates a new block of 63 job slots every 63 injections (a
+//! step runs a hundred or more parallel loops, about ten per BiCGSTAB iteration: 5
+//! allocations in 3 steps of the coarse flume, measured). Inside `install` the loops are
+//! pushed onto the worker's own deque, whose buffer keeps its capacity; rayon then allocates
+//! nothing either.
 //!
 //! What still allocates, on purpose, and is asserted exactly here: a step's `StepReport`
 //! carries the readings of the scene's sensors in a `Vec` the caller takes (one allocation a
@@ -54,13 +55,17 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// The count is process-wide and the harness runs tests on threads, so each test holds this
+/// for its whole body (building a scene allocates too).
+fn turn() -> std::sync::MutexGuard<'static, ()> {
+    static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    TURN.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// Allocations over `steps` steps after `warm` warm-up steps, on a 2-thread pool; with
 /// `moving`, every counted step must have iterated in the pressure solve (the BiCGSTAB loop
-/// ran). The count is process-wide, so the tests of this file take turns (the harness runs
-/// them on threads).
+/// ran).
 fn allocations(scene: case::Scene, warm: usize, steps: usize, moving: bool) -> usize {
-    static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
@@ -108,6 +113,7 @@ fn flume(dx: f64, sensors: bool) -> case::Scene {
 
 #[test]
 fn a_step_allocates_nothing_at_any_size_or_length() {
+    let _turn = turn();
     for dx in [0.025, 0.0125] {
         let scene = flume(dx, false);
         assert!(scene.sensors.is_empty());
@@ -120,6 +126,7 @@ fn a_step_allocates_nothing_at_any_size_or_length() {
 
 #[test]
 fn with_sensors_only_the_report_allocates() {
+    let _turn = turn();
     // the flume's wave gauge, and the hydrostatic tank's pressure probe (the tank is at rest:
     // its solves converge on the warm start without iterating)
     let flume = flume(0.025, true);
