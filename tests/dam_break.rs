@@ -8,8 +8,7 @@
 //! * The Zhou/Buchner 2H × H column (`cases/dam_break_wide.toml`) at H/30: the first impact on
 //!   P1 (the time p1 first exceeds 0.25 ρgH) within 0.15 in t√(g/H) of Buchner's, and the
 //!   plateau after it (the mean over t√(g/H) ∈ [3, 5]) within 40 % of Buchner's mean over the
-//!   same window, averaged over three runs (see the tests). The plateau is measured 41 % low at
-//!   this resolution, so its test is marked as a known failure (ignored by default).
+//!   same window, averaged over three runs (see the tests).
 
 use isph_r::Simulation;
 use isph_r::case;
@@ -145,13 +144,11 @@ fn wide_dam_break_first_p1_impact_against_buchner() {
     }
 }
 
-/// KNOWN FAILURE, not run by default (`cargo test --release --test dam_break -- --ignored`):
-/// the plateau is 41 % low (mean of three runs 0.338 ρgH against Buchner's 0.570; 0.34–0.35
-/// for γ = 0.03–0.1, 0.425 for γ = 0 but with the impact 0.17 late), outside the 40 % gate;
-/// it falls with resolution (0.40 at H/20, 0.30 at H/40). See README, *Status*. The gate
-/// stays where it was: it is to be met by fixing the physics, not moved.
+/// The plateau is still 33 % low (mean of three runs 0.380 ρgH against Buchner's 0.570,
+/// measured), inside the 40 % gate since the surface rows put p = 0 at the water's surface
+/// (with p = 0 at the surface particles' centres it was 0.338, 41 % low, and this test was a
+/// known failure). See README, *Status*.
 #[test]
-#[ignore = "known failure: the P1 plateau is 41 % below Buchner's (README, Status)"]
 fn wide_dam_break_p1_plateau_against_buchner() {
     let plateau_exp = plateau(&buchner_p1());
     let plateaus: Vec<f64> = TOLERANCES.iter().map(|&t| plateau(&wide_p1(t))).collect();
