@@ -17,7 +17,7 @@
 //! final `/isph/status`, the recording finalised, the shared-memory end event (`--shm`), exit
 //! status 128 + signal.
 
-use super::piston::{CommandTrack, PistonLimits, command_of};
+use super::piston::{CommandTrack, PistonLimits};
 use super::{
     COMMAND_DEPTH, Ros2Error, RosNode, RosPublisher, TOPIC_PISTON_COMMAND, qualified, reliable_qos,
 };
@@ -221,7 +221,7 @@ impl PistonInput {
     fn handle(&mut self, m: Result<PistonCommand, String>) {
         match m {
             Ok(m) => {
-                if let Err(e) = self.track.push(command_of(&m)) {
+                if let Err(e) = self.track.push_message(&m) {
                     let n = self.track.rejected();
                     if n <= 20 || n.is_multiple_of(100) {
                         eprintln!("warning: refused piston command ({n} so far): {e}");

@@ -35,6 +35,10 @@ pub enum Rejection {
         xmin: f64,
         xmax: f64,
     },
+    #[error(
+        "piston command at t = {t} s carries {count} accelerations; its float64[<=1] field allows none or one"
+    )]
+    TooManyAccelerations { t: f64, count: usize },
 }
 
 /// The limits a command must keep, derived from the case.
@@ -107,6 +111,20 @@ impl CommandTrack {
             rejected: 0,
             changed: false,
         }
+    }
+
+    /// Checks a received message and appends its command, or counts and returns why it was
+    /// refused. The CDR decoder does not enforce the `float64[<=1]` bound of the acceleration
+    /// (found by fuzzing), so it is checked here.
+    pub fn push_message(&mut self, m: &PistonCommand) -> Result<(), Rejection> {
+        if m.acceleration.len() > 1 {
+            self.rejected += 1;
+            return Err(Rejection::TooManyAccelerations {
+                t: m.stamp.as_secs(),
+                count: m.acceleration.len(),
+            });
+        }
+        self.push(command_of(m))
     }
 
     /// Checks a command and appends it, or counts and returns why it was refused.
@@ -226,6 +244,29 @@ mod tests {
     }
     fn c(t: f64, x: f64, u: f64) -> Command {
         Command { t, x, u: Some(u) }
+    }
+
+    #[test]
+    fn a_message_with_two_accelerations_is_refused_and_counted() {
+        use crate::msgs::Time;
+        let mut tr = CommandTrack::new(limits(), Hold::Position);
+        let mut m = PistonCommand {
+            stamp: Time::from_secs(0.1),
+            position: 0.01,
+            velocity: 0.1,
+            acceleration: vec![1.0, 2.0],
+        };
+        assert!(matches!(
+            tr.push_message(&m),
+            Err(Rejection::TooManyAccelerations { count: 2, .. })
+        ));
+        assert_eq!(tr.rejected(), 1);
+        m.acceleration = vec![1.0];
+        tr.push_message(&m).unwrap();
+        m.stamp = Time::from_secs(0.2);
+        m.acceleration.clear();
+        tr.push_message(&m).unwrap();
+        assert_eq!(tr.rejected(), 1);
     }
 
     #[test]

@@ -217,9 +217,14 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
 /// field satisfies the row exactly. The normal is that of the surface as an isobar,
 /// n = −∇p/|∇p| with the last step's pressure: the kernel-sum gradient, the usual surface
 /// normal, tilts at a wall (the wall's own particles stand above the water) and that tilt
-/// set the resting tank's top corners moving. False — and the caller imposes p_i = 0 — where
-/// B_i is near singular (a splash) or the last step's gradient is below 1 % of ρg (falling
-/// water, where p ≈ 0 anyway).
+/// set the resting tank's top corners moving. Where the last step's gradient is below 1 % of
+/// ρg — the first step, when p = 0 everywhere, or falling water, where p ≈ 0 anyway — the
+/// normal of water at rest, −g/|g|, stands in (without gravity, the kernel-sum normal
+/// −Σ_j V_j ∇_iW_ij/|…|). With p = 0 at the centre there instead, the first step solved
+/// another problem than the second and the whole field jumped by ρgΔx/2 between them; with
+/// the kernel-sum normal, the first step kicked the resting tank's top corners (measured:
+/// 1.5 mm/s after 20 s). False — and the caller imposes p_i = 0 — where B_i is near singular (a
+/// splash). The row is appended to `row`.
 fn surface_row(
     ps: &Particles,
     ws: &Workspace,
@@ -232,6 +237,7 @@ fn surface_row(
     let xi = ps.pos[i];
     let (mut b00, mut b01, mut b10, mut b11) = (0.0, 0.0, 0.0, 0.0);
     let mut g = [0.0; 2];
+    let mut sg = [0.0; 2];
     for &j in ws.nbr.of(i) {
         let j = j as usize;
         let d = sub(xi, ps.pos[j]);
@@ -240,6 +246,8 @@ fn surface_row(
             continue;
         }
         let gw = [c * d[0], c * d[1]];
+        sg[0] += gw[0];
+        sg[1] += gw[1];
         let dp = ps.p[j] - ps.p[i];
         g[0] += dp * gw[0];
         g[1] += dp * gw[1];
@@ -258,10 +266,19 @@ fn surface_row(
         (-b10 * g[0] + b00 * g[1]) / det,
     ];
     let gn = norm(gp);
-    if gn < 0.01 * cfg.rho0 * norm(cfg.gravity) {
-        return false;
-    }
-    let n = [-gp[0] / gn, -gp[1] / gn];
+    let g0 = norm(cfg.gravity);
+    let n = if gn >= 0.01 * cfg.rho0 * g0 {
+        [-gp[0] / gn, -gp[1] / gn]
+    } else if g0 > 0.0 {
+        // no pressure yet (the first step) or falling water: the surface of water at rest
+        [-cfg.gravity[0] / g0, -cfg.gravity[1] / g0]
+    } else {
+        let sn = norm(sg);
+        if sn == 0.0 {
+            return false;
+        }
+        [-sg[0] / sn, -sg[1] / sn]
+    };
     // m = δ Bᵀ⁻¹ n, so that δ n·B⁻¹ v = m·v
     let delta = 0.5 * cfg.dx;
     let m = [
