@@ -186,7 +186,8 @@ fn both_fmi_versions_pass_fmpy_validation_and_declare_the_case_sensors() {
 ///   has them. Over [t, t + h] the FMU moves the piston on at u(t) (tank.rs), while `run`'s
 ///   step moves it with the law's velocity at the end of the step, u(t + dt): the FMU's piston
 ///   velocity lags by one step (up to |a|h ≈ 0.6 m/s² × 0.01 s = 6 mm/s of 0.29 m/s) and its
-///   position by up to ½|a|h² = 0.03 mm. Before the wave hits the wall the slope pressure must
+///   position by up to ½|a|h² = 0.03 mm. Before the wave hits the wall (the first step-to-step
+///   jump of either history: the lag can bring the FMU's a step early) the slope pressure must
 ///   agree within 2 % of ρgH (the velocity lag is ≈ 2 % of the piston speed; measured:
 ///   printed), the gauge over the whole run within 10 % of H. After the impact, the slope
 ///   pressure of this coarse tank jumps by kilopascals from one step to the next (README,
@@ -295,10 +296,23 @@ fn fmu_driven_by_goring_input_matches_the_cli_run() {
             "{what}: the FMU differs from `isph-r run` by {d} at t = {at} s, above {tol}"
         );
     };
-    eprintln!("impact on the wall at t = {t_impact:.2} s; ρgH = {rho_g_h:.1} Pa, H = {height} m");
+    // the causal FMU's own first jump: its piston lags by a step, and so may its impact (its
+    // first row, t = 0, is the unsolved pressure 0, so the search starts at `run`'s first row)
+    let (tfc, pfc) = (
+        column(&causal_text, "time"),
+        column(&causal_text, "p_slope"),
+    );
+    let jitter_fmu = |k: usize| (pfc[k] - 0.5 * (pfc[k - 1] + pfc[k + 1])).abs();
+    let t_impact_fmu = (1..pfc.len() - 1)
+        .find(|&k| tfc[k - 1] >= tr[0] - 1e-12 && jitter_fmu(k) > 0.01 * rho_g_h)
+        .map_or(f64::INFINITY, |k| tfc[k - 1]);
+    let t_gate = t_impact.min(t_impact_fmu);
+    eprintln!(
+        "impact on the wall at t = {t_impact:.2} s (run), {t_impact_fmu:.2} s (FMU, causal input); ρgH = {rho_g_h:.1} Pa, H = {height} m"
+    );
     check(
         "causal input, p_slope before the impact [Pa]",
-        worst(&causal_text, "p_slope", &pr, 0.0, t_impact),
+        worst(&causal_text, "p_slope", &pr, 0.0, t_gate),
         0.02 * rho_g_h,
     );
     check(
@@ -306,7 +320,7 @@ fn fmu_driven_by_goring_input_matches_the_cli_run() {
         worst(&causal_text, "gauge_1m", &gr, 0.0, f64::INFINITY),
         0.1 * height,
     );
-    let (d, at) = worst(&causal_text, "p_slope", &pr, t_impact, f64::INFINITY);
+    let (d, at) = worst(&causal_text, "p_slope", &pr, t_gate, f64::INFINITY);
     eprintln!(
         "causal input, p_slope from the impact on [Pa]: max |FMU − run| = {d:.3e} at t = {at:.2} s (not gated: the run's own step-to-step jumps there reach {:.3e})",
         (k_impact..pr.len() - 1).map(jitter).fold(0.0, f64::max)
