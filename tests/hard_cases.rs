@@ -114,9 +114,10 @@ fn dam_break_to_t_10_stays_finite_and_contained() {
 }
 
 /// Known failure (README, "Hard cases"): the overturning jet thins to a few particles, whose
-/// kernel sums read as 4–14 % expansion, and the collapse gains 0.9–1.2 % of ρgΣVy.
+/// kernel sums read as 4 % (a/40) to 67 % (a/20) expansion, and the collapse gains 0.9–1.8 %
+/// of ρgΣVy.
 #[test]
-#[ignore = "known failure: volume (expansion 4-14 % in the overturning jet) and energy (+0.9-1.2 % of the potential energy during the collapse); README, Hard cases"]
+#[ignore = "known failure: volume (the overturning jet reads 4-67 % expanded) and energy (+0.9-1.8 % of the potential energy during the collapse); README, Hard cases"]
 fn dam_break_to_t_10_volume_and_energy() {
     dam_break(Judge::All);
 }
@@ -189,9 +190,9 @@ fn sloshing_near_resonance_stays_finite_and_contained() {
 
 /// Known failure (README, "Hard cases"): particle shifting lifts the water's potential
 /// energy (without shifting the same tank gains 30× less, but the full-amplitude run then
-/// collapses).
+/// collapses), and the worst compression is 1.08 %, just over the 1 %.
 #[test]
-#[ignore = "known failure: energy above the work in, from particle shifting (README, Hard cases)"]
+#[ignore = "known failure: energy above the work in, from particle shifting; volume 1.08 % (README, Hard cases)"]
 fn sloshing_near_resonance_volume_and_energy() {
     sloshing(Judge::All);
 }
