@@ -21,7 +21,7 @@ use crate::kernel::Kernel;
 use crate::neighbors::NeighborLists;
 use crate::particles::{Kind, Particles};
 use crate::simulation::{Simulation, StepReport};
-use crate::solver::Workspace;
+use crate::solver::{Workspace, past_wall};
 
 /// Mechanical energy of the fluid, J per metre of tank width.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -144,20 +144,17 @@ pub fn check_containment(
         if !(x.is_finite() && y.is_finite() && u.is_finite() && w.is_finite()) {
             return Err(Containment::NonFinite { particle: i });
         }
-        for &(q, n) in half_planes {
-            let depth = (x - q[0]) * n[0] + (y - q[1]) * n[1];
-            if depth > WALL_TOLERANCE {
-                return Err(Containment::InsideWall {
-                    particle: i,
-                    x,
-                    y,
-                    depth,
-                    qx: q[0],
-                    qy: q[1],
-                    nx: n[0],
-                    ny: n[1],
-                });
-            }
+        if let Some((depth, q, n)) = past_wall(half_planes, [x, y], WALL_TOLERANCE) {
+            return Err(Containment::InsideWall {
+                particle: i,
+                x,
+                y,
+                depth,
+                qx: q[0],
+                qy: q[1],
+                nx: n[0],
+                ny: n[1],
+            });
         }
         if let Some(face) = piston_face
             && x < face

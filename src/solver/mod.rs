@@ -158,6 +158,20 @@ pub struct Workspace {
     pub n_clamped: usize,
 }
 
+/// The first wall of `half_planes` (a point on its surface, the outward normal) that `x` lies
+/// more than `tol` beyond, with how far beyond, m; `None` when `x` is in the water domain.
+/// The sanity checks and `diagnostics::check_containment` both ask this.
+pub fn past_wall(
+    half_planes: &[([f64; 2], [f64; 2])],
+    x: [f64; 2],
+    tol: f64,
+) -> Option<(f64, [f64; 2], [f64; 2])> {
+    half_planes.iter().find_map(|&(q, n)| {
+        let depth = (x[0] - q[0]) * n[0] + (x[1] - q[1]) * n[1];
+        (depth > tol).then_some((depth, q, n))
+    })
+}
+
 impl Workspace {
     /// The body force per unit mass in the tank's frame, g − a_tank, m/s².
     #[inline]

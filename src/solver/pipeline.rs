@@ -407,12 +407,7 @@ fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
         if !p.is_finite() {
             return Err(bad("pressure"));
         }
-        if ps.kind[i] == Kind::Fluid
-            && cfg
-                .half_planes
-                .iter()
-                .any(|(q, n)| (x[0] - q[0]) * n[0] + (x[1] - q[1]) * n[1] > tol)
-        {
+        if ps.kind[i] == Kind::Fluid && super::past_wall(&cfg.half_planes, x, tol).is_some() {
             return Err(StageFailure::Escaped {
                 particle: i,
                 x: x[0],
