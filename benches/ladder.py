@@ -36,7 +36,8 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BIN = os.path.join(ROOT, "target", "release", "isph-r")
+# ISPH_R_BIN: a copy of the binary, so that rebuilding during a long ladder does not change it
+BIN = os.environ.get("ISPH_R_BIN", os.path.join(ROOT, "target", "release", "isph-r"))
 RUNS = os.path.join(ROOT, "benches", "results", "ladder_runs")
 RESULTS = os.path.join(ROOT, "benches", "results")
 DATA = os.path.join(ROOT, "tests", "data")

@@ -1,13 +1,15 @@
 //! Per-stage profile of the step and its scaling with the particle count (issue 8, part 3).
 //!
-//! `cargo bench --bench step [-- --sizes 5000,10000,... --work PARTICLE_STEPS]` builds the
+//! `cargo bench --bench step [-- --sizes 5000,10000,... --work PARTICLE_STEPS --set KEY=VALUE
+//! ... --out FILE]` builds the
 //! solitary flume (`cases/solitary_flume.toml`: a moving piston, shifting, a gauge) at spacings
 //! chosen for about 5k, 10k, 20k, 50k, 100k and 200k particles, warms each up for a few steps,
 //! then times about `--work` (default 2·10⁶) particle-steps on one and on two rayon threads
 //! (a local `ThreadPool` per count, the whole run inside its `install`). It prints markdown
 //! tables — the scaling ladder, the 1-thread/2-thread ratio, the share of each stage and an
 //! estimate of the non-solver stages' memory traffic against the machine's ≈ 36 GB/s — and
-//! writes them to `benches/results/step.md`. Under `cargo test --all-targets` (no `--bench`)
+//! writes them to `benches/results/step.md` (or `--out`). `--set` overrides a case key, as
+//! `isph-r run --set` does (e.g. `solver.preconditioner="block_ilu0"`). Under `cargo test --all-targets` (no `--bench`)
 //! it smoke-runs two steps of the smallest scene and writes nothing.
 //!
 //! The traffic model counts what the non-solver stages must stream at least once per step,
@@ -85,13 +87,11 @@ impl Run {
 
 /// The flume at the spacing that gives about `target` particles (walls grow as 1/Δx, water as
 /// 1/Δx², so a few fixed-point steps on the built layout).
-fn scene(target: usize) -> case::Scene {
+fn scene(target: usize, sets: &[String]) -> case::Scene {
     let at = |s: f64| {
-        case::load(
-            Path::new("cases/solitary_flume.toml"),
-            &[format!("particles.spacing={s:.6e}")],
-        )
-        .unwrap()
+        let mut all = vec![format!("particles.spacing={s:.6e}")];
+        all.extend_from_slice(sets);
+        case::load(Path::new("cases/solitary_flume.toml"), &all).unwrap()
     };
     let mut s = BASE_SPACING * (BASE_N / target as f64).sqrt();
     for _ in 0..4 {
@@ -167,6 +167,13 @@ fn main() {
         None => vec![5_000],
     };
     let work: f64 = value("--work").map_or(2e6, |v| v.parse().unwrap());
+    let sets: Vec<String> = args
+        .iter()
+        .zip(args.iter().skip(1))
+        .filter(|(flag, _)| *flag == "--set")
+        .map(|(_, v)| v.clone())
+        .collect();
+    let out = value("--out").map_or("benches/results/step.md", |v| v.as_str());
     let smoke = !bench;
     if smoke {
         println!("smoke run (cargo bench --bench step measures)");
@@ -174,7 +181,7 @@ fn main() {
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     let mut runs: Vec<(Run, Run)> = Vec::new();
     for &target in &sizes {
-        let sc = scene(target);
+        let sc = scene(target, &sets);
         let one = measure(&sc, 1, work, smoke);
         eprintln!(
             "{} particles, 1 thread: {:.0} µs/step ({:.0} µs CPU)",
@@ -196,9 +203,10 @@ fn main() {
     let _ = writeln!(
         md,
         "# Step profile (`cargo bench --bench step`)\n\n\
-         Solitary flume (`cases/solitary_flume.toml`, spacing scaled), {WARM_STEPS} warm-up steps, \
+         Solitary flume (`cases/solitary_flume.toml`, spacing scaled{}), {WARM_STEPS} warm-up steps, \
          then about {work:.0} particle-steps timed per row (at least 5 steps). Load average \
          (1, 5, 15 min) before: {}; after: {}.\n",
+        sets.iter().map(|s| format!(", `{s}`")).collect::<String>(),
         load.split_whitespace()
             .take(3)
             .collect::<Vec<_>>()
@@ -283,9 +291,11 @@ fn main() {
     }
     println!("{md}");
     if bench {
-        std::fs::create_dir_all("benches/results").unwrap();
-        std::fs::write("benches/results/step.md", &md).unwrap();
-        println!("wrote benches/results/step.md");
+        if let Some(dir) = Path::new(out).parent() {
+            std::fs::create_dir_all(dir).unwrap();
+        }
+        std::fs::write(out, &md).unwrap();
+        println!("wrote {out}");
     }
     // keep the thread count in the output honest
     debug_assert!(runs.iter().all(|(a, b)| a.threads == 1 && b.threads == 2));

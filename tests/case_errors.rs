@@ -290,6 +290,25 @@ fn reference_problems() {
 fn method_specific_keys_are_denied() {
     let e = err(MINIMAL, &["solver.method=lu", "solver.tolerance=1e-6"]);
     assert_problem(&e, "solver.tolerance", &["absent", "bicgstab"]);
+    // blocks belong to block ILU(0) only, and are counted from 2
+    let e = err(
+        MINIMAL,
+        &["solver.preconditioner=\"ilu0\"", "solver.blocks=4"],
+    );
+    assert_problem(&e, "solver.blocks", &["absent", "block_ilu0"]);
+    let e = err(
+        MINIMAL,
+        &["solver.preconditioner=\"block_ilu0\"", "solver.blocks=1"],
+    );
+    assert_problem(&e, "solver.blocks", &["2"]);
+    let s = ok(MINIMAL, &["solver.blocks=3"]);
+    assert!(matches!(
+        s.solver,
+        LinearSolverChoice::Bicgstab {
+            preconditioner: Preconditioner::BlockIlu0 { blocks: 3 },
+            ..
+        }
+    ));
     let e = err(
         MINIMAL,
         &[
@@ -386,7 +405,7 @@ fn defaults_fill_a_minimal_case() {
     assert!(matches!(
         s.solver,
         LinearSolverChoice::Bicgstab {
-            preconditioner: Preconditioner::Ilu0,
+            preconditioner: Preconditioner::BlockIlu0 { blocks: 2 },
             max_iterations: 1000,
             ..
         }

@@ -60,7 +60,8 @@
 //!
 //! [solver]                       # optional
 //! method = "bicgstab"            # "bicgstab" | "lu", default bicgstab
-//! preconditioner = "ilu0"        # bicgstab only: "jacobi" | "ilu0", default ilu0
+//! preconditioner = "block_ilu0"  # bicgstab only: "jacobi" | "ilu0" | "block_ilu0", default block_ilu0
+//! blocks = 2                     # block_ilu0 only: diagonal blocks, integer in [2, 1024], default 2
 //! tolerance = 1e-8               # bicgstab only: relative residual, in (0, 1), default 1e-8
 //! max_iterations = 1000          # bicgstab only: integer >= 1, default 1000
 //! # (for method = "lu" the bicgstab-only keys are an error)
@@ -263,6 +264,7 @@ pub enum RawSolverMethod {
 pub enum RawPreconditioner {
     Jacobi,
     Ilu0,
+    BlockIlu0,
 }
 
 /// `[solver]`. The method has a default, so this is a struct with an optional `method`;
@@ -277,6 +279,8 @@ pub struct RawSolver {
     pub tolerance: Option<f64>,
     /// bicgstab only.
     pub max_iterations: Option<i64>,
+    /// block_ilu0 only.
+    pub blocks: Option<i64>,
 }
 
 /// `[effects]`

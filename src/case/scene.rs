@@ -217,6 +217,10 @@ pub enum WallCondition {
 pub enum Preconditioner {
     Jacobi,
     Ilu0,
+    /// ILU(0) of `blocks` diagonal blocks (block Jacobi), factorised and applied in parallel.
+    BlockIlu0 {
+        blocks: usize,
+    },
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]

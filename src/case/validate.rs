@@ -103,7 +103,11 @@ pub mod defaults {
     };
 
     /// `solver.preconditioner`. Provisional: ILU(0) usually halves BiCGSTAB iterations.
-    pub const PRECONDITIONER: Preconditioner = Preconditioner::Ilu0;
+    /// Block ILU(0): on two threads 3–30 % faster a step than ILU(0) from 5k to 200k
+    /// particles (README, Speed), though 5–27 % slower on one.
+    pub const PRECONDITIONER: Preconditioner = Preconditioner::BlockIlu0 { blocks: BLOCKS };
+    /// Diagonal blocks of `block_ilu0`: one per core of the 2-core machine it was measured on.
+    pub const BLOCKS: usize = 2;
     /// `solver.tolerance`, relative residual (dimensionless). Provisional.
     pub const TOLERANCE: f64 = 1e-8;
     /// `solver.max_iterations`. Provisional: generous for the systems of a few 10⁵ unknowns.
@@ -845,20 +849,38 @@ fn solver(c: &mut Checker, s: Option<&RawSolver>) -> Option<LinearSolverChoice> 
             let pre = s.preconditioner.map(|p| match p {
                 RawPreconditioner::Jacobi => "\"jacobi\"",
                 RawPreconditioner::Ilu0 => "\"ilu0\"",
+                RawPreconditioner::BlockIlu0 => "\"block_ilu0\"",
             });
             c.absent("solver.preconditioner", pre, why);
             c.absent("solver.tolerance", s.tolerance.map(num), why);
             c.absent("solver.max_iterations", s.max_iterations, why);
-            let clean =
-                s.preconditioner.is_none() && s.tolerance.is_none() && s.max_iterations.is_none();
+            c.absent("solver.blocks", s.blocks, why);
+            let clean = s.preconditioner.is_none()
+                && s.tolerance.is_none()
+                && s.max_iterations.is_none()
+                && s.blocks.is_none();
             clean.then_some(LinearSolverChoice::Lu)
         }
         RawSolverMethod::Bicgstab => {
             let preconditioner = match s.preconditioner {
-                None => d::PRECONDITIONER,
                 Some(RawPreconditioner::Jacobi) => Preconditioner::Jacobi,
                 Some(RawPreconditioner::Ilu0) => Preconditioner::Ilu0,
+                None | Some(RawPreconditioner::BlockIlu0) => {
+                    let blocks = match s.blocks {
+                        Some(b) => c.int("solver.blocks", b, 2, Some(1024)),
+                        None => Some(d::BLOCKS),
+                    };
+                    Preconditioner::BlockIlu0 { blocks: blocks? }
+                }
             };
+            if !matches!(preconditioner, Preconditioner::BlockIlu0 { .. }) && s.blocks.is_some() {
+                c.absent(
+                    "solver.blocks",
+                    s.blocks,
+                    "a block_ilu0-only key; the preconditioner is not block_ilu0",
+                );
+                return None;
+            }
             let tolerance = c.real(
                 "solver.tolerance",
                 s.tolerance.unwrap_or(d::TOLERANCE),
@@ -1288,6 +1310,7 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
             preconditioner: None,
             tolerance: None,
             max_iterations: None,
+            blocks: None,
         },
         LinearSolverChoice::Bicgstab {
             preconditioner,
@@ -1298,9 +1321,14 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
             preconditioner: Some(match preconditioner {
                 Preconditioner::Jacobi => RawPreconditioner::Jacobi,
                 Preconditioner::Ilu0 => RawPreconditioner::Ilu0,
+                Preconditioner::BlockIlu0 { .. } => RawPreconditioner::BlockIlu0,
             }),
             tolerance: Some(tolerance),
             max_iterations: Some(max_iterations as i64),
+            blocks: match preconditioner {
+                Preconditioner::BlockIlu0 { blocks } => Some(blocks as i64),
+                _ => None,
+            },
         },
     };
     let sensors = s

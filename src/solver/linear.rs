@@ -111,8 +111,22 @@ pub struct LinearSolver {
     ilu: Csr,
     ilu_diag: Vec<usize>,
     /// For the row being factorised: position + 1 of each of its columns (0: not in the row).
-    ilu_slot: Vec<usize>,
+    /// (one per block)
+    ilu_slot: Vec<Vec<usize>>,
     inv_diag: Vec<f64>,
+    /// Block ILU(0): each row's coordinate along the axis the blocks cut (set by
+    /// [`Self::set_row_keys`]; rows in index order when it is not set).
+    keys: Vec<f64>,
+    /// Rows by key (a scratch for the partition).
+    order: Vec<u32>,
+    /// Block ILU(0): row of the factor → row of A, and its inverse. The factor's rows are A's
+    /// grouped by block, in A's order within a block.
+    perm: Vec<u32>,
+    inv: Vec<u32>,
+    /// The next free row of each block while `perm` is filled.
+    next: Vec<usize>,
+    /// Right-hand side and solution in the factor's row order.
+    permuted: [Vec<f64>; 2],
 }
 
 impl LinearSolver {
@@ -124,7 +138,32 @@ impl LinearSolver {
             ilu_diag: Vec::new(),
             ilu_slot: Vec::new(),
             inv_diag: Vec::new(),
+            keys: Vec::new(),
+            order: Vec::new(),
+            perm: Vec::new(),
+            inv: Vec::new(),
+            next: Vec::new(),
+            permuted: [Vec::new(), Vec::new()],
         }
+    }
+
+    /// Whether the preconditioner is cut into blocks (and so wants [`Self::set_row_keys`]).
+    pub fn is_blocked(&self) -> bool {
+        matches!(
+            self.choice,
+            LinearSolverChoice::Bicgstab {
+                preconditioner: Preconditioner::BlockIlu0 { .. },
+                ..
+            }
+        )
+    }
+
+    /// The coordinate of each row's particle along which block ILU(0) cuts its blocks: the
+    /// blocks are slabs of equal row counts, so that each couples to its neighbours only
+    /// across a short interface. Without keys the blocks are ranges of row indices.
+    pub fn set_row_keys(&mut self, keys: impl Iterator<Item = f64>) {
+        self.keys.clear();
+        self.keys.extend(keys);
     }
 
     pub fn name(&self) -> &'static str {
@@ -138,6 +177,10 @@ impl LinearSolver {
                 preconditioner: Preconditioner::Ilu0,
                 ..
             } => "BiCGSTAB + ILU(0)",
+            LinearSolverChoice::Bicgstab {
+                preconditioner: Preconditioner::BlockIlu0 { .. },
+                ..
+            } => "BiCGSTAB + block ILU(0)",
         }
     }
 
@@ -152,7 +195,8 @@ impl LinearSolver {
             } => {
                 match preconditioner {
                     Preconditioner::Jacobi => self.setup_jacobi(a),
-                    Preconditioner::Ilu0 => self.setup_ilu0(a),
+                    Preconditioner::Ilu0 => self.setup_ilu0(a, 1),
+                    Preconditioner::BlockIlu0 { blocks } => self.setup_ilu0(a, blocks),
                 }
                 self.bicgstab(a, b, x, preconditioner, tolerance, max_iterations)
             }
@@ -172,64 +216,93 @@ impl LinearSolver {
         }));
     }
 
-    /// ILU(0): incomplete LU on the pattern of A (Saad 2003, Algorithm 10.4).
-    fn setup_ilu0(&mut self, a: &Csr) {
+    /// ILU(0): incomplete LU on the pattern of A (Saad 2003, Algorithm 10.4), of the whole
+    /// matrix (`blocks` = 1) or of `blocks` diagonal blocks, the entries between blocks
+    /// dropped (block Jacobi with ILU(0) blocks, Saad 2003 §12.1): the blocks factorise and
+    /// solve in parallel. A block is a slab of equal row count along the row keys, so it
+    /// couples to the next only across a short interface (blocks of row indices would cut the
+    /// tank along its length: the lattice is numbered row by row). The block count, not the
+    /// thread count, fixes the preconditioner, so results do not depend on the threads.
+    fn setup_ilu0(&mut self, a: &Csr, blocks: usize) {
+        let n = a.n;
+        let chunk = block_rows(n, blocks);
         // copied column by column into the kept buffers (a derived clone_from would allocate)
         let m = &mut self.ilu;
-        m.n = a.n;
-        m.row_ptr.clone_from(&a.row_ptr);
-        m.col.clone_from(&a.col);
-        m.val.clone_from(&a.val);
+        m.n = n;
+        if blocks == 1 {
+            m.row_ptr.clone_from(&a.row_ptr);
+            m.col.clone_from(&a.col);
+            m.val.clone_from(&a.val);
+        } else {
+            // block of each row: its rank along the keys (ties by index), or its index
+            let (order, perm, inv, next) = (
+                &mut self.order,
+                &mut self.perm,
+                &mut self.inv,
+                &mut self.next,
+            );
+            order.clear();
+            order.extend(0..n as u32);
+            if self.keys.len() == n {
+                let keys = &self.keys;
+                order.par_sort_unstable_by(|&i, &j| {
+                    keys[i as usize]
+                        .total_cmp(&keys[j as usize])
+                        .then(i.cmp(&j))
+                });
+            }
+            // inv first holds each row's block, then its row in the factor
+            inv.clear();
+            inv.resize(n, 0);
+            for (rank, &i) in order.iter().enumerate() {
+                inv[i as usize] = (rank / chunk) as u32;
+            }
+            next.clear();
+            next.extend((0..blocks).map(|b| b * chunk));
+            perm.clear();
+            perm.resize(n, 0);
+            for (i, slot) in inv.iter_mut().enumerate() {
+                let b = *slot as usize;
+                perm[next[b]] = i as u32;
+                *slot = next[b] as u32;
+                next[b] += 1;
+            }
+            // the entries of each row that lie in its own block, renumbered; within a block
+            // the renumbering keeps A's order, so the columns stay sorted
+            m.clear(n);
+            for (r, &i) in perm.iter().enumerate() {
+                let b = r / chunk;
+                let (c, v) = a.row(i as usize);
+                for (&j, &v) in c.iter().zip(v) {
+                    let rj = inv[j as usize];
+                    if rj as usize / chunk == b {
+                        m.col.push(rj);
+                        m.val.push(v);
+                    }
+                }
+                m.row_ptr.push(m.col.len());
+            }
+        }
         self.ilu_diag.clear();
-        self.ilu_diag.extend((0..m.n).map(|i| {
+        self.ilu_diag.extend((0..n).map(|i| {
             let (c, _) = m.row(i);
             m.row_ptr[i]
                 + c.binary_search(&(i as u32))
                     .expect("ILU(0) needs a stored diagonal")
         }));
-        // Row i's columns are scattered into `slot` (position + 1; the pointer array `iw` of
-        // Saad's ILU0 routine, 2003, §10.3) so that each update row_i[j] -= l_ik row_k[j] finds
-        // j in row i by one look-up instead of a merge of the two sorted rows: the same updates
-        // in the same order (k ascending, then j), so the same bits, without the merge's
-        // unpredictable branches.
-        let slot = &mut self.ilu_slot;
-        slot.clear();
-        slot.resize(m.n, 0);
-        for i in 0..m.n {
-            let (start, end) = (m.row_ptr[i], m.row_ptr[i + 1]);
-            for p in start..end {
-                slot[m.col[p] as usize] = p + 1;
-            }
-            for kk in start..end {
-                let k = m.col[kk] as usize;
-                if k >= i {
-                    break;
-                }
-                let dk = m.val[self.ilu_diag[k]];
-                if dk == 0.0 {
-                    continue;
-                }
-                let lik = m.val[kk] / dk;
-                m.val[kk] = lik;
-                // row_i[j] -= lik * row_k[j] for j > k in both patterns
-                for q in self.ilu_diag[k] + 1..m.row_ptr[k + 1] {
-                    let p = slot[m.col[q] as usize];
-                    if p != 0 {
-                        m.val[p - 1] -= lik * m.val[q];
-                    }
-                }
-            }
-            for p in start..end {
-                slot[m.col[p] as usize] = 0;
-            }
-            if m.val[self.ilu_diag[i]] == 0.0 {
-                m.val[self.ilu_diag[i]] = 1e-30;
-            }
-        }
+        self.ilu_slot.resize_with(blocks, Vec::new);
+        let layout = Blocks {
+            row_ptr: &m.row_ptr,
+            col: &m.col,
+            diag: &self.ilu_diag,
+            chunk,
+            n,
+        };
+        layout.factor(0, blocks, &mut m.val, &mut self.ilu_slot);
     }
 
     /// z = M⁻¹ r.
-    fn precondition(&self, kind: Preconditioner, rhs: &[f64], z: &mut [f64]) {
+    fn precondition(&mut self, kind: Preconditioner, rhs: &[f64], z: &mut [f64]) {
         match kind {
             Preconditioner::Jacobi => {
                 z.par_iter_mut()
@@ -237,29 +310,62 @@ impl LinearSolver {
                     .zip(self.inv_diag.par_iter())
                     .for_each(|((z, r), d)| *z = r * d);
             }
-            Preconditioner::Ilu0 => {
-                let m = &self.ilu;
-                // forward: L y = r (unit lower)
-                // (each row's terms in column order, as slices: no bounds check on the factor)
-                for i in 0..m.n {
-                    let r = m.row_ptr[i]..self.ilu_diag[i];
-                    let mut s = rhs[i];
-                    for (&c, &v) in m.col[r.clone()].iter().zip(&m.val[r]) {
-                        s -= v * z[c as usize];
-                    }
-                    z[i] = s;
+            Preconditioner::Ilu0 => self.ilu_solve(1, rhs, z),
+            Preconditioner::BlockIlu0 { blocks } => self.ilu_solve(blocks, rhs, z),
+        }
+    }
+
+    /// z = (LU)⁻¹ r with the factor of [`Self::setup_ilu0`], block by block in parallel.
+    fn ilu_solve(&mut self, blocks: usize, rhs: &[f64], z: &mut [f64]) {
+        if blocks == 1 {
+            self.ilu_solve_blocks(1, rhs, z);
+            return;
+        }
+        let [mut pr, mut pz] = std::mem::take(&mut self.permuted);
+        pr.clear();
+        pr.extend(self.perm.iter().map(|&i| rhs[i as usize]));
+        pz.resize(rhs.len(), 0.0);
+        self.ilu_solve_blocks(blocks, &pr, &mut pz);
+        let inv = &self.inv;
+        z.par_iter_mut()
+            .zip(inv.par_iter())
+            .for_each(|(z, &r)| *z = pz[r as usize]);
+        self.permuted = [pr, pz];
+    }
+
+    /// The triangular solves on the factor's own row order.
+    fn ilu_solve_blocks(&self, blocks: usize, rhs: &[f64], z: &mut [f64]) {
+        let m = &self.ilu;
+        let chunk = block_rows(m.n, blocks);
+        let solve = |(b, z): (usize, &mut [f64])| {
+            let lo = b * chunk;
+            let rhs = &rhs[lo..lo + z.len()];
+            // forward: L y = r (unit lower); each row's terms in column order, as slices
+            for (k, &r) in rhs.iter().enumerate() {
+                let i = lo + k;
+                let span = m.row_ptr[i]..self.ilu_diag[i];
+                let mut s = r;
+                for (&c, &v) in m.col[span.clone()].iter().zip(&m.val[span]) {
+                    s -= v * z[c as usize - lo];
                 }
-                // backward: U z = y
-                for i in (0..m.n).rev() {
-                    let d = self.ilu_diag[i];
-                    let r = d + 1..m.row_ptr[i + 1];
-                    let mut s = z[i];
-                    for (&c, &v) in m.col[r.clone()].iter().zip(&m.val[r]) {
-                        s -= v * z[c as usize];
-                    }
-                    z[i] = s / m.val[d];
-                }
+                z[k] = s;
             }
+            // backward: U z = y
+            for k in (0..z.len()).rev() {
+                let i = lo + k;
+                let d = self.ilu_diag[i];
+                let span = d + 1..m.row_ptr[i + 1];
+                let mut s = z[k];
+                for (&c, &v) in m.col[span.clone()].iter().zip(&m.val[span]) {
+                    s -= v * z[c as usize - lo];
+                }
+                z[k] = s / m.val[d];
+            }
+        };
+        if blocks == 1 {
+            solve((0, z));
+        } else {
+            z.par_chunks_mut(chunk).enumerate().for_each(solve);
         }
     }
 
@@ -371,6 +477,105 @@ impl LinearSolver {
         })();
         self.work = work;
         result
+    }
+}
+
+/// The factor's pattern, cut into blocks of `chunk` rows.
+struct Blocks<'a> {
+    row_ptr: &'a [usize],
+    col: &'a [u32],
+    diag: &'a [usize],
+    chunk: usize,
+    n: usize,
+}
+
+impl Blocks<'_> {
+    fn start(&self, b: usize) -> usize {
+        (b * self.chunk).min(self.n)
+    }
+
+    /// Factorises blocks `b0..b1`, whose values `val` are (from `row_ptr[start(b0)]`), halving
+    /// the range into parallel tasks (`rayon::join`, which does not allocate), one slot
+    /// scratch per block.
+    fn factor(&self, b0: usize, b1: usize, val: &mut [f64], slots: &mut [Vec<usize>]) {
+        if b1 - b0 == 1 {
+            let (lo, hi) = (self.start(b0), self.start(b1));
+            factor_rows(
+                self.row_ptr,
+                self.col,
+                self.diag,
+                lo,
+                hi,
+                val,
+                &mut slots[0],
+            );
+            return;
+        }
+        let mid = (b0 + b1) / 2;
+        let split = self.row_ptr[self.start(mid)] - self.row_ptr[self.start(b0)];
+        let (va, vb) = val.split_at_mut(split);
+        let (sa, sb) = slots.split_at_mut(mid - b0);
+        rayon::join(
+            || self.factor(b0, mid, va, sa),
+            || self.factor(mid, b1, vb, sb),
+        );
+    }
+}
+
+/// Rows per block when `n` rows are cut into `blocks` ranges (the last may be shorter).
+fn block_rows(n: usize, blocks: usize) -> usize {
+    n.div_ceil(blocks).max(1)
+}
+
+/// Factorises rows `lo..hi` in place, looking only at columns in `lo..hi` (the rows' whole
+/// pattern when there is one block). `val` holds the values of these rows, from
+/// `row_ptr[lo]`. Row i's columns are scattered into `slot` (position + 1; the pointer array
+/// `iw` of Saad's ILU0 routine, 2003, §10.3) so that each update row_i[j] -= l_ik row_k[j]
+/// finds j in row i by one look-up instead of a merge of the two sorted rows: the same
+/// updates in the same order (k ascending, then j), so the same bits, without the merge's
+/// unpredictable branches.
+fn factor_rows(
+    row_ptr: &[usize],
+    col: &[u32],
+    diag: &[usize],
+    lo: usize,
+    hi: usize,
+    val: &mut [f64],
+    slot: &mut Vec<usize>,
+) {
+    let base = row_ptr[lo];
+    slot.clear();
+    slot.resize(hi - lo, 0);
+    for i in lo..hi {
+        let (start, end) = (row_ptr[i], row_ptr[i + 1]);
+        for p in start..end {
+            slot[col[p] as usize - lo] = p - base + 1;
+        }
+        for kk in start..end {
+            let k = col[kk] as usize;
+            if k >= i {
+                break;
+            }
+            let dk = val[diag[k] - base];
+            if dk == 0.0 {
+                continue;
+            }
+            let lik = val[kk - base] / dk;
+            val[kk - base] = lik;
+            // row_i[j] -= lik * row_k[j] for j > k in both patterns
+            for q in diag[k] + 1..row_ptr[k + 1] {
+                let p = slot[col[q] as usize - lo];
+                if p != 0 {
+                    val[p - 1] -= lik * val[q - base];
+                }
+            }
+        }
+        for p in start..end {
+            slot[col[p] as usize - lo] = 0;
+        }
+        if val[diag[i] - base] == 0.0 {
+            val[diag[i] - base] = 1e-30;
+        }
     }
 }
 
@@ -527,6 +732,76 @@ mod tests {
             .iterations
         };
         assert!(it(Preconditioner::Ilu0) < it(Preconditioner::Jacobi));
+    }
+
+    /// Block ILU(0) converges, needs at least the whole ILU(0)'s iterations but fewer than
+    /// Jacobi's, and gives the same bits on one thread and on two (the blocks, not the
+    /// threads, define it).
+    #[test]
+    fn block_ilu0_converges_and_does_not_depend_on_the_threads() {
+        let a = test_matrix(40);
+        let xs: Vec<f64> = (0..a.n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut b = vec![0.0; a.n];
+        a.mul(&xs, &mut b);
+        let solve = |pc, threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let mut x = vec![0.0; a.n];
+                    let st = LinearSolver::new(LinearSolverChoice::Bicgstab {
+                        preconditioner: pc,
+                        tolerance: 1e-10,
+                        max_iterations: 2000,
+                    })
+                    .solve(&a, &b, &mut x)
+                    .unwrap();
+                    (x, st)
+                })
+        };
+        let (whole, st_whole) = solve(Preconditioner::Ilu0, 1);
+        let (jacobi, st_jacobi) = solve(Preconditioner::Jacobi, 1);
+        assert!(jacobi.iter().all(|v| v.is_finite()));
+        // 1600 rows in 7 blocks leaves a shorter last block
+        for blocks in [2, 3, 7] {
+            let pc = Preconditioner::BlockIlu0 { blocks };
+            let (x1, st1) = solve(pc, 1);
+            let (x2, st2) = solve(pc, 2);
+            assert_eq!(x1, x2, "{blocks} blocks: one thread and two differ");
+            assert_eq!(st1.iterations, st2.iterations);
+            assert!(st1.residual <= 1e-10, "{blocks} blocks: {st1:?}");
+            let err = x1
+                .iter()
+                .zip(&xs)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-7, "{blocks} blocks: max error {err}");
+            assert!(
+                st1.iterations >= st_whole.iterations && st1.iterations < st_jacobi.iterations,
+                "{blocks} blocks: {} iterations; ILU(0) {}, Jacobi {}",
+                st1.iterations,
+                st_whole.iterations,
+                st_jacobi.iterations
+            );
+        }
+        // the factor drops exactly the entries outside the diagonal blocks
+        let mut blocked = LinearSolver::new(LinearSolverChoice::Lu);
+        blocked.setup_ilu0(&a, 3);
+        let chunk = block_rows(a.n, 3);
+        let inside = (0..a.n)
+            .map(|i| {
+                a.row(i)
+                    .0
+                    .iter()
+                    .filter(|&&j| j as usize / chunk == i / chunk)
+                    .count()
+            })
+            .sum::<usize>();
+        assert!(inside < a.nnz());
+        assert_eq!(blocked.ilu.nnz(), inside);
+        // and the whole ILU(0) too gives the same bits on one thread and on two
+        assert_eq!(whole, solve(Preconditioner::Ilu0, 2).0);
     }
 
     #[test]

@@ -9,6 +9,7 @@ use super::effects;
 use super::linear::{LinearSolver, SolveError};
 use super::{Clock, Config, Workspace, corrector, free_surface, ppe};
 use crate::case::{FreeSurfaceMethod, Scene};
+use crate::diagnostics::energy;
 use crate::particles::{Kind, Particles};
 use crate::wavemaker::PistonMotion;
 use std::sync::{Arc, RwLock};
@@ -121,6 +122,18 @@ pub struct Pipeline {
     stages: Vec<Box<dyn Stage>>,
     times: Vec<Duration>,
     piston: Option<PistonSlot>,
+    ledger: Option<EnergyLedger>,
+}
+
+/// Per stage, the change it made to the fluid's kinetic and potential energy, summed over the
+/// steps since the ledger was started (J/m): which stage adds the energy that a hard case
+/// finds above the work put in. A diagnostic, kept only when asked for (two energy sums over
+/// the fluid per stage and step).
+#[derive(Debug, Clone)]
+struct EnergyLedger {
+    rho: f64,
+    g: [f64; 2],
+    change: Vec<[f64; 2]>,
 }
 
 /// The piston's motion source, replaceable while the run goes (a ROS 2 topic, an FMU input).
@@ -230,6 +243,20 @@ impl Pipeline {
         stages.push(stage(
             format!("pressure solve ({})", solver.name()),
             move |ps, ws, _, _| {
+                if solver.is_blocked() {
+                    // block ILU(0) cuts the tank across its longer side
+                    let (lo, hi) = ps.pos.iter().fold(
+                        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+                        |(lo, hi), p| {
+                            (
+                                [lo[0].min(p[0]), lo[1].min(p[1])],
+                                [hi[0].max(p[0]), hi[1].max(p[1])],
+                            )
+                        },
+                    );
+                    let axis = usize::from(hi[1] - lo[1] > hi[0] - lo[0]);
+                    solver.set_row_keys(ps.pos.iter().map(|p| p[axis]));
+                }
                 ws.solution.clear();
                 ws.solution.extend_from_slice(&ps.p);
                 let Workspace {
@@ -342,6 +369,7 @@ impl Pipeline {
         }));
         let times = vec![Duration::ZERO; stages.len()];
         Self {
+            ledger: None,
             stages,
             times,
             piston,
@@ -356,6 +384,29 @@ impl Pipeline {
     /// Names of the stages, in order.
     pub fn stage_names(&self) -> Vec<String> {
         self.stages.iter().map(|s| s.name()).collect()
+    }
+
+    /// Starts (or restarts) the energy ledger, with the energies of density `rho` and gravity
+    /// `g` (those of [`crate::diagnostics::energy`]).
+    pub fn keep_energy_ledger(&mut self, rho: f64, g: [f64; 2]) {
+        self.ledger = Some(EnergyLedger {
+            rho,
+            g,
+            change: vec![[0.0; 2]; self.stages.len()],
+        });
+    }
+
+    /// (name, [ΔKE, ΔPE] in J/m) per stage since the ledger started; None when not kept. A
+    /// failed step's stages count up to the failure (the state is then rolled back).
+    pub fn energy_ledger(&self) -> Option<Vec<(String, [f64; 2])>> {
+        let l = self.ledger.as_ref()?;
+        Some(
+            self.stages
+                .iter()
+                .map(|s| s.name())
+                .zip(l.change.iter().copied())
+                .collect(),
+        )
     }
 
     /// (name, accumulated wall time) per stage.
@@ -375,10 +426,21 @@ impl Pipeline {
         cfg: &Config,
         clock: &Clock,
     ) -> Result<(), (String, StageFailure)> {
-        for (s, t) in self.stages.iter_mut().zip(self.times.iter_mut()) {
+        for (k, (s, t)) in self
+            .stages
+            .iter_mut()
+            .zip(self.times.iter_mut())
+            .enumerate()
+        {
             let start = Instant::now();
+            let before = self.ledger.as_ref().map(|l| energy(ps, l.rho, l.g));
             let r = s.run(ps, ws, cfg, clock);
             *t += start.elapsed();
+            if let (Some(l), Some(e0)) = (&mut self.ledger, before) {
+                let e1 = energy(ps, l.rho, l.g);
+                l.change[k][0] += e1.kinetic - e0.kinetic;
+                l.change[k][1] += e1.potential - e0.potential;
+            }
             r.map_err(|e| (s.name(), e))?;
         }
         Ok(())
