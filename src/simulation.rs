@@ -206,6 +206,19 @@ impl Simulation {
             .map(|m| m.read().unwrap_or_else(|e| e.into_inner()).state(self.t))
     }
 
+    /// Starts keeping, per stage, the change it makes to the water's kinetic and potential
+    /// energy (the energies of [`crate::diagnostics::Monitor`]); a diagnostic that costs two
+    /// sums over the fluid per stage and step, off unless called.
+    pub fn keep_energy_ledger(&mut self) {
+        let f = &self.scene.fluid;
+        self.pipeline.keep_energy_ledger(f.density, f.gravity);
+    }
+
+    /// (stage, [ΔKE, ΔPE] in J/m) since [`Self::keep_energy_ledger`]; None when not kept.
+    pub fn energy_ledger(&self) -> Option<Vec<(String, [f64; 2])>> {
+        self.pipeline.energy_ledger()
+    }
+
     /// Names of the stages of a step, physics then sensors.
     pub fn stage_names(&self) -> Vec<String> {
         let mut v = self.pipeline.stage_names();

@@ -13,7 +13,8 @@
 //!   1e-9 of it in the resting tank).
 //!
 //! Each prints one line — simulated time, steps, worst compression, energy budget, largest
-//! solver iteration count — for the README and the closing note of issue 9.
+//! solver iteration count — for the README and the closing note of issue 9, and the energy
+//! each stage of the step put in or took out (`Simulation::keep_energy_ledger`).
 
 use isph_r::Simulation;
 use isph_r::case;
@@ -37,6 +38,7 @@ fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64, judge: Jud
     sets.push("output.snapshots=[]".into());
     let scene = case::load(Path::new(case_path), &sets).unwrap_or_else(|e| panic!("{e}"));
     let mut sim = Simulation::new(scene);
+    sim.keep_energy_ledger();
     let mut m = Monitor::new(&sim);
     // the energy scale: the potential energy above the bed, ρ g Σ V y
     let scale = m.initial.potential;
@@ -58,6 +60,16 @@ fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64, judge: Jud
         m.max_excess / scale,
         m.max_iterations
     );
+    // which stages moved the energy (the corrector carries gravity's, the pressure's and the
+    // frame's work; the others should only take energy out)
+    let ledger: String = sim
+        .energy_ledger()
+        .expect("the ledger was started")
+        .iter()
+        .filter(|(_, [k, p])| k.abs() + p.abs() > 1e-9 * scale)
+        .map(|(name, [k, p])| format!("\n  {name}: ΔKE {k:+.4} J/m, ΔPE {p:+.4} J/m"))
+        .collect();
+    eprintln!("{label}, energy by stage:{ledger}");
     run.unwrap_or_else(|e| panic!("{label}: {e}"));
     contained.unwrap_or_else(|e| panic!("{label}: {e}"));
     if judge == Judge::Stability {
@@ -70,7 +82,7 @@ fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64, judge: Jud
     );
     assert!(
         m.max_excess <= 1e-3 * scale,
-        "{label}: the energy rose {:.3e} J/m above the work put in (at most {:.3e})",
+        "{label}: the energy rose {:.3e} J/m above the work put in (at most {:.3e}); by stage:{ledger}",
         m.max_excess,
         1e-3 * scale
     );

@@ -212,3 +212,114 @@ fn a_failed_run_says_where_and_when_and_keeps_the_last_good_state() {
     assert!(csv.lines().count() > 1, "{csv}\n{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Block ILU(0) (`solver.preconditioner = "block_ilu0"`, the default) is a preconditioner,
+/// not a change of the equations: the solitary flume makes the same wave with it as with ILU(0), to the
+/// solver's tolerance, on one thread and on two, with a few more iterations, and its stage is
+/// named for it.
+#[test]
+fn block_ilu0_makes_the_same_wave_with_a_few_more_iterations() {
+    let run = |sets: &[&str], threads: usize| {
+        let mut o: Vec<String> = vec!["particles.spacing=0.025".into()];
+        o.extend(sets.iter().map(|s| s.to_string()));
+        let scene = case::load(Path::new("cases/solitary_flume.toml"), &o).unwrap();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut sim = Simulation::new(scene);
+                let name = sim.stage_names().into_iter().find(|s| s.contains("solve"));
+                let (mut iterations, mut steps) = (0, 0);
+                sim.run_until(1.5, |_, r| {
+                    iterations += r.solver_iterations;
+                    steps += 1;
+                })
+                .unwrap();
+                let p = sim.particles();
+                let height = p.fluid().map(|i| p.pos[i][1]).fold(f64::MIN, f64::max);
+                (
+                    name.unwrap(),
+                    iterations as f64 / steps as f64,
+                    height,
+                    p.p.clone(),
+                )
+            })
+    };
+    let (name, it_whole, top_whole, p_whole) = run(&["solver.preconditioner=\"ilu0\""], 2);
+    assert!(name.contains("ILU(0)") && !name.contains("block"), "{name}");
+    let blocked = ["solver.preconditioner=\"block_ilu0\"", "solver.blocks=2"];
+    let (name, it_block, top_block, p_block) = run(&blocked, 2);
+    assert!(name.contains("block ILU(0)"), "{name}");
+    let (_, _, _, p_one) = run(&blocked, 1);
+    assert_eq!(
+        p_block, p_one,
+        "block ILU(0) differs between one thread and two"
+    );
+    // the crest and every pressure agree to far below ρgΔx (245 Pa)
+    assert!(
+        (top_block - top_whole).abs() < 1e-6,
+        "{top_block} {top_whole}"
+    );
+    let dp = p_block
+        .iter()
+        .zip(&p_whole)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "block ILU(0) against ILU(0): top {:.2e} m, pressure {dp:.2e} Pa; iterations {it_block:.2} against {it_whole:.2}",
+        (top_block - top_whole).abs()
+    );
+    assert!(dp < 1e-2, "pressures differ by up to {dp} Pa");
+    assert!(
+        it_block >= it_whole && it_block < 1.5 * it_whole,
+        "iterations per step: block {it_block:.1}, whole {it_whole:.1}"
+    );
+}
+
+/// The energy ledger (`Simulation::keep_energy_ledger`) is off unless asked for, and its
+/// per-stage changes add up to the water's change of energy over the run: every change of
+/// the fluid's state happens in some stage, and each is counted once.
+#[test]
+fn the_energy_ledger_adds_up_to_the_change_of_energy() {
+    use isph_r::diagnostics::energy;
+    let scene = case::load(
+        Path::new("cases/dam_break_square.toml"),
+        &["particles.spacing=0.0057".into()],
+    )
+    .unwrap();
+    let (rho, g) = (scene.fluid.density, scene.fluid.gravity);
+    let mut sim = Simulation::new(scene);
+    assert!(sim.energy_ledger().is_none());
+    sim.keep_energy_ledger();
+    let e0 = energy(sim.particles(), rho, g);
+    sim.run_until(0.1, |_, _| {}).unwrap();
+    let e1 = energy(sim.particles(), rho, g);
+    let ledger = sim.energy_ledger().unwrap();
+    let physics = sim
+        .stage_names()
+        .iter()
+        .filter(|n| !n.starts_with("sensor "))
+        .count();
+    assert_eq!(ledger.len(), physics, "one entry per physics stage");
+    let kinetic: f64 = ledger.iter().map(|(_, c)| c[0]).sum();
+    let potential: f64 = ledger.iter().map(|(_, c)| c[1]).sum();
+    let scale = e0.potential.abs();
+    assert!(e1.kinetic > 1e-3 * scale, "the column did not collapse");
+    assert!(
+        (kinetic - (e1.kinetic - e0.kinetic)).abs() < 1e-9 * scale,
+        "ΔKE {kinetic} by stage, {} in all",
+        e1.kinetic - e0.kinetic
+    );
+    assert!(
+        (potential - (e1.potential - e0.potential)).abs() < 1e-9 * scale,
+        "ΔPE {potential} by stage, {} in all",
+        e1.potential - e0.potential
+    );
+    // the stages that only look (the free surface, the assembly, the solve) change nothing
+    for (name, c) in &ledger {
+        if name.starts_with("free surface") || name.starts_with("pressure") {
+            assert_eq!(*c, [0.0; 2], "{name}");
+        }
+    }
+}
