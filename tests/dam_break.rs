@@ -131,12 +131,12 @@ const TOLERANCES: [f64; 3] = [1e-8, 3e-9, 3e-8];
 
 /// KNOWN FAILURE, not run by default (`cargo test --release --test dam_break -- --ignored`):
 /// since the surface rows' first step takes the normal of water at rest, the three runs give
-/// t* = 2.600, 2.595 and 2.720 (measured), and the last is 0.18 after Buchner's 2.54, outside
-/// the 0.15 gate (the earlier rows gave 2.653, 2.606, 2.600). The impact is read where p1
+/// t* = 2.599, 2.594 and 2.735 (measured, block ILU(0); 2.600, 2.595, 2.720 with ILU(0)), and
+/// the last is 0.19 after Buchner's 2.54, outside the 0.15 gate (the earlier rows gave 2.653, 2.606, 2.600). The impact is read where p1
 /// first crosses 0.25 ρgH, which the noisy wall pressure makes a matter of one spike. The
 /// plateau test runs the same three simulations in CI. See README, *Status*.
 #[test]
-#[ignore = "known failure: one of three runs' first P1 impact is 0.18 late (README, Status)"]
+#[ignore = "known failure: one of three runs' first P1 impact is 0.18-0.19 late (README, Status)"]
 fn wide_dam_break_first_p1_impact_against_buchner() {
     let t_exp = first_impact(&buchner_p1());
     for tol in TOLERANCES {

@@ -16,7 +16,8 @@ py="${PYTHON:-python3}"
 if [ ! -x "$here/.venv/bin/pysph" ]; then
     "$py" -m venv "$here/.venv"
     "$here/.venv/bin/pip" install --upgrade pip wheel setuptools
-    "$here/.venv/bin/pip" install "numpy<2" cython mako
+    # matplotlib: dam_break_2d.py's post-processing imports it, and fails the run without it
+    "$here/.venv/bin/pip" install "numpy<2" cython mako matplotlib
     nice -n 10 "$here/.venv/bin/pip" install "pysph==1.0b2"
 fi
 if ! LD_PRELOAD=/lib/x86_64-linux-gnu/libGLdispatch.so.0 "$here/.venv-sps/bin/python" \
@@ -24,6 +25,9 @@ if ! LD_PRELOAD=/lib/x86_64-linux-gnu/libGLdispatch.so.0 "$here/.venv-sps/bin/py
     "$py" -m venv "$here/.venv-sps"
     "$here/.venv-sps/bin/pip" install "pysplishsplash==2.19.0" "numpy<2"
 fi
+# the table's plot needs matplotlib; bench.py itself is standard-library Python
+"$here/.venv-sps/bin/python" -c "import matplotlib" 2>/dev/null \
+    || "$here/.venv-sps/bin/pip" install matplotlib
 (cd "$root" && cargo build --release --bin isph-r)
 cd "$root"
-nice -n 10 "$py" "$here/bench.py" "$@"
+nice -n 10 "$here/.venv-sps/bin/python" "$here/bench.py" "$@"

@@ -1,9 +1,11 @@
 //! Sparse linear solvers for the pressure equation, behind one interface.
 //!
 //! * [`Method::Bicgstab`]: BiCGSTAB (van der Vorst 1992, SIAM J. Sci. Stat. Comput. 13:631),
-//!   right-preconditioned with Jacobi or ILU(0) (Saad 2003, *Iterative Methods for Sparse
-//!   Linear Systems*, §10.3), warm-started from the caller's initial guess. Convergence is
-//!   judged on the true relative residual ‖b − Ax‖/‖b‖.
+//!   right-preconditioned with Jacobi, ILU(0) (Saad 2003, *Iterative Methods for Sparse
+//!   Linear Systems*, §10.3) or block ILU(0) (block Jacobi with ILU(0) blocks, Saad 2003
+//!   §12.1: the default, its blocks factorised and applied in parallel), warm-started from
+//!   the caller's initial guess. Convergence is judged on the true relative residual
+//!   ‖b − Ax‖/‖b‖.
 //! * [`Method::Lu`]: faer's sparse LU with fill-reducing ordering (direct).
 //!
 //! A solve that does not reach its tolerance is an error carrying the iteration count and
