@@ -249,12 +249,15 @@ def collect():
         if os.path.exists(sj):
             with open(sj) as f:
                 sm = json.load(f)
-            row.update(status="ran" if sm.get("error") is None else "error: " + str(sm["error"]),
+            row.update(status="ran" if sm.get("error") is None else
+                       f"stopped at t = {sm['simulated_time']:.2f} s: " + str(sm["error"]),
                        fluid=sm["particles"]["fluid"], total=sm["particles"]["total"],
                        steps=sm["steps"], wall=sm["wall_time"],
                        pps=sm["particle_steps_per_second"], sim_t=sm["simulated_time"])
             try:
-                row["err"] = ERRORS[case](out)
+                # a run stopped by an error has no errors to give: its sensors end early
+                # (a run-up that never came reads as -100 %)
+                row["err"] = ERRORS[case](out) if sm.get("error") is None else None
             except Exception as e:  # noqa: BLE001 - a broken run is reported, not hidden
                 row["err"] = None
                 row["status"] += f" (error not computed: {e})"
@@ -364,7 +367,7 @@ def plot(rows):
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        print("matplotlib not importable: no plot (run with benches/peers/.venv/bin/python)")
+        print("matplotlib not importable: no plot (run with benches/peers/.venv-sps/bin/python)")
         return
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
     labels = {"dam_break_square": "square dam break: max |ΔZ| (shifted)",
