@@ -10,13 +10,13 @@
 //! Every test uses its own service prefix (test name + pid): iceoryx2 services are
 //! machine-wide.
 
-use isph_r::msgs::build::point_cloud_columns;
-use isph_r::record::{self, ReplayOptions};
+mod common;
+use common::{Cloud, clouds, frames, same_clouds};
 use isph_r::shm::{Consumer, ServiceNames, ShmOptions, Wake};
-use isph_r::sink::{Frame, Sink, SinkError};
+use isph_r::sink::Frame;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 const CASE: &str = "tests/cases/ros2_flume.toml";
@@ -145,81 +145,6 @@ fn rc(dir: &Path, name: &str) -> i32 {
     read(dir, name).trim().parse().unwrap_or(-1)
 }
 
-/// Every frame of a recording (through the recorder's own reader).
-fn frames(path: &Path) -> Vec<Frame> {
-    struct Collect(Arc<Mutex<Vec<Frame>>>);
-    impl Sink for Collect {
-        fn frame(&mut self, f: &Frame) -> Result<(), SinkError> {
-            self.0.lock().unwrap().push(f.clone());
-            Ok(())
-        }
-        fn finish(self: Box<Self>) -> Result<(), SinkError> {
-            Ok(())
-        }
-    }
-    let v = Arc::new(Mutex::new(Vec::new()));
-    let opts = ReplayOptions {
-        rate: 0.0,
-        topics: vec![],
-    };
-    let sink = Collect(v.clone());
-    record::replay(path, &opts, move |_| {
-        Ok(vec![Box::new(sink) as Box<dyn Sink>])
-    })
-    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let frames = v.lock().unwrap();
-    frames.clone()
-}
-
-/// A cloud as a consumer saw it.
-#[derive(Debug, Clone, PartialEq)]
-struct Cloud {
-    step: u64,
-    time: f64,
-    x: Vec<f64>,
-    z: Vec<f64>,
-    p: Vec<f64>,
-}
-
-fn recorded_clouds(frames: &[Frame]) -> Vec<Cloud> {
-    frames
-        .iter()
-        .filter_map(|f| {
-            let pc = f.particles.as_ref()?;
-            let c = point_cloud_columns(pc).unwrap();
-            Some(Cloud {
-                step: f.step,
-                time: f.time,
-                x: c.pos.iter().map(|r| r[0]).collect(),
-                z: c.pos.iter().map(|r| r[1]).collect(),
-                p: c.p,
-            })
-        })
-        .collect()
-}
-
-/// Every received cloud equals the recorded one of the same step, bit for bit, and none is
-/// missing.
-fn same_clouds(got: &[Cloud], want: &[Cloud], who: &str) {
-    assert!(!want.is_empty(), "the recording has no clouds");
-    let steps = |c: &[Cloud]| c.iter().map(|c| c.step).collect::<Vec<_>>();
-    assert_eq!(steps(got), steps(want), "{who}: steps received");
-    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    for (g, w) in got.iter().zip(want) {
-        let at = format!("{who}, step {}", w.step);
-        assert_eq!(g.time.to_bits(), w.time.to_bits(), "{at}: time");
-        assert_eq!(g.p.len(), w.p.len(), "{at}: particle count");
-        assert_eq!(bits(&g.p), bits(&w.p), "{at}: pressures");
-        assert_eq!(bits(&g.x), bits(&w.x), "{at}: x");
-        assert_eq!(bits(&g.z), bits(&w.z), "{at}: z");
-    }
-    // the run is not trivial: the pressure field is there
-    assert!(
-        want.last().unwrap().p.iter().any(|&p| p > 1000.0),
-        "no hydrostatic pressure in the last cloud"
-    );
-}
-
 /// The sensor samples a recording's frames hold: (step, bits of each reading, NaN where a
 /// sensor did not sample), in the case's sensor order, for the frames where any sampled.
 fn recorded_sensors(frames: &[Frame]) -> Vec<(u64, Vec<u64>)> {
@@ -340,7 +265,7 @@ echo $? > node.rc
     let got = c.join().unwrap();
     assert!(got.ended, "no end-of-stream event\n{log}");
     let f = frames(&dir.join("node.mcap"));
-    let want = recorded_clouds(&f);
+    let want = clouds(&f);
     // every step, although DDS got only every fifth cloud
     assert_eq!(want.len(), f.len(), "the recording lacks clouds");
     same_clouds(&got.clouds, &want, "consumer of node --shm");
@@ -411,7 +336,7 @@ echo $? > node.rc
         assert!(got.ended, "{want_prefix}: no end event\n{log}");
         same_clouds(
             &got.clouds,
-            &recorded_clouds(&frames(&dir.join("node.mcap"))),
+            &clouds(&frames(&dir.join("node.mcap"))),
             want_prefix,
         );
     }
@@ -460,7 +385,7 @@ wait $NODE; echo $? > node.rc
     let got = c.join().unwrap();
     assert!(got.ended, "no end event after SIGINT\n{log}");
     let f = frames(&dir.join("node.mcap"));
-    let want = recorded_clouds(&f);
+    let want = clouds(&f);
     assert!(want.len() >= 10, "{} clouds", want.len());
     assert!(
         f.last().unwrap().time < 100.0 - 1.0,

@@ -7,13 +7,14 @@
 //! interface, with a multicast route on lo for Cyclone's discovery. Nothing can leave the
 //! machine. A test that cannot make its namespace fails and says why.
 
+mod common;
+use common::frames;
 use isph_r::msgs::{PistonCommand, PressureSensorArray, SolverStatus};
-use isph_r::record::{self, ReplayOptions};
-use isph_r::sink::{Frame, Sink, SinkError};
+use isph_r::record;
+use isph_r::sink::Frame;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::{Arc, Mutex};
 
 const CASE: &str = "tests/cases/ros2_flume.toml";
 
@@ -127,32 +128,6 @@ fn json(dir: &Path, name: &str) -> Value {
             read(dir, "peer.err")
         )
     })
-}
-
-/// Every frame of a recording (through the recorder's own reader).
-fn frames(path: &Path) -> Vec<Frame> {
-    struct Collect(Arc<Mutex<Vec<Frame>>>);
-    impl Sink for Collect {
-        fn frame(&mut self, f: &Frame) -> Result<(), SinkError> {
-            self.0.lock().unwrap().push(f.clone());
-            Ok(())
-        }
-        fn finish(self: Box<Self>) -> Result<(), SinkError> {
-            Ok(())
-        }
-    }
-    let v = Arc::new(Mutex::new(Vec::new()));
-    let opts = ReplayOptions {
-        rate: 0.0,
-        topics: vec![],
-    };
-    let sink = Collect(v.clone());
-    record::replay(path, &opts, move |_| {
-        Ok(vec![Box::new(sink) as Box<dyn Sink>])
-    })
-    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let frames = v.lock().unwrap();
-    frames.clone()
 }
 
 fn pressures(f: &[Frame]) -> Vec<(f64, Vec<(String, f64)>)> {

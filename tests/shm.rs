@@ -7,15 +7,13 @@
 //! Every test uses its own service prefix (test name + pid), so tests in parallel, and other
 //! users of iceoryx2 on the machine, do not share services.
 
-use isph_r::msgs::build::point_cloud_columns;
-use isph_r::record::{self, ReplayOptions};
+mod common;
+use common::{Cloud, frames, recorded_clouds, same_clouds};
 use isph_r::shm::{Consumer, ServiceNames, ShmOptions, Wake};
-use isph_r::sink::{Frame, Sink, SinkError};
-use std::cell::RefCell;
+use isph_r::sink::Frame;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::rc::Rc;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -87,82 +85,6 @@ fn finish(child: Child) -> String {
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "solver failed ({}):\n{err}", o.status);
     err
-}
-
-/// A cloud as a consumer saw it.
-#[derive(Debug, Clone, PartialEq)]
-struct Cloud {
-    step: u64,
-    time: f64,
-    x: Vec<f64>,
-    z: Vec<f64>,
-    p: Vec<f64>,
-}
-
-/// The frames of a recording, decoded by the recorder's own replay.
-fn recorded(file: &Path) -> Vec<Frame> {
-    struct Capture(Rc<RefCell<Vec<Frame>>>);
-    impl Sink for Capture {
-        fn frame(&mut self, f: &Frame) -> Result<(), SinkError> {
-            self.0.borrow_mut().push(f.clone());
-            Ok(())
-        }
-        fn finish(self: Box<Self>) -> Result<(), SinkError> {
-            Ok(())
-        }
-    }
-    let frames = Rc::new(RefCell::new(Vec::new()));
-    let f2 = Rc::clone(&frames);
-    let opts = ReplayOptions {
-        rate: 0.0,
-        topics: vec![],
-    };
-    record::replay(file, &opts, move |_| {
-        Ok(vec![Box::new(Capture(f2)) as Box<dyn Sink>])
-    })
-    .unwrap();
-    frames.take()
-}
-
-/// The clouds of a recording.
-fn recorded_clouds(file: &Path) -> Vec<Cloud> {
-    recorded(file)
-        .iter()
-        .filter_map(|f| {
-            let pc = f.particles.as_ref()?;
-            let c = point_cloud_columns(pc).unwrap();
-            Some(Cloud {
-                step: f.step,
-                time: f.time,
-                x: c.pos.iter().map(|r| r[0]).collect(),
-                z: c.pos.iter().map(|r| r[1]).collect(),
-                p: c.p,
-            })
-        })
-        .collect()
-}
-
-/// Every received cloud equals the recorded one of the same step, bit for bit, and none is
-/// missing.
-fn same_clouds(got: &[Cloud], want: &[Cloud], who: &str) {
-    assert!(!want.is_empty(), "the recording has no clouds");
-    let steps = |c: &[Cloud]| c.iter().map(|c| c.step).collect::<Vec<_>>();
-    assert_eq!(steps(got), steps(want), "{who}: steps received");
-    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    for (g, w) in got.iter().zip(want) {
-        let at = format!("{who}, step {}", w.step);
-        assert_eq!(g.time.to_bits(), w.time.to_bits(), "{at}: time");
-        assert_eq!(g.p.len(), w.p.len(), "{at}: particle count");
-        assert_eq!(bits(&g.p), bits(&w.p), "{at}: pressures");
-        assert_eq!(bits(&g.x), bits(&w.x), "{at}: x");
-        assert_eq!(bits(&g.z), bits(&w.z), "{at}: z");
-    }
-    // the run is not trivial: the pressure field is there
-    let last = want.last().unwrap();
-    assert!(
-        last.p.iter().any(|&p| p > 1000.0),
-        "no hydrostatic pressure in the last cloud"
-    );
 }
 
 /// What a consumer in this process collected.
@@ -245,7 +167,7 @@ fn rust_consumer_receives_every_cloud_and_sensor_sample_as_published() {
     let err = finish(solver(&d, &p, SHORT));
     let got = consumer.join().unwrap();
     assert!(got.ended, "no end-of-stream event");
-    let frames = recorded(&d.join("run.mcap"));
+    let frames = frames(&d.join("run.mcap"));
     same_clouds(
         &got.clouds,
         &recorded_clouds(&d.join("run.mcap")),
@@ -355,7 +277,7 @@ fn python_consumer_started_first_receives_every_cloud_as_published() {
     // and its sensor samples: the probe on every step it sampled
     let s: serde_json::Value =
         serde_json::from_slice(&std::fs::read(d.join("py.bin.sensors.json")).unwrap()).unwrap();
-    let frames = recorded(&d.join("run.mcap"));
+    let frames = frames(&d.join("run.mcap"));
     let names = vec!["p_bottom".to_string()];
     let want: Vec<(u64, f64)> = frames
         .iter()
