@@ -240,21 +240,13 @@ impl Pipeline {
             },
         ));
         let mut solver = LinearSolver::new(scene.solver);
+        // block ILU(0) cuts the tank across its longer side: the blocks are slabs along it
+        let tank = scene.tank.bounds();
+        let axis = usize::from(tank.y[1] - tank.y[0] > tank.x[1] - tank.x[0]);
         stages.push(stage(
             format!("pressure solve ({})", solver.name()),
             move |ps, ws, _, _| {
                 if solver.is_blocked() {
-                    // block ILU(0) cuts the tank across its longer side
-                    let (lo, hi) = ps.pos.iter().fold(
-                        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-                        |(lo, hi), p| {
-                            (
-                                [lo[0].min(p[0]), lo[1].min(p[1])],
-                                [hi[0].max(p[0]), hi[1].max(p[1])],
-                            )
-                        },
-                    );
-                    let axis = usize::from(hi[1] - lo[1] > hi[0] - lo[0]);
                     solver.set_row_keys(ps.pos.iter().map(|p| p[axis]));
                 }
                 ws.solution.clear();
