@@ -131,30 +131,37 @@ pub fn shift(
     ws.delta = deltas;
 }
 
-/// Keeps fluid particles in front of the wall surface (a position clamp in the spirit of the
-/// MLPG_R collision model, METHOD.md §1.5). Wall particles stand a half spacing behind the wall
-/// surface (see [`crate::geometry`]). For every wall particle within 2Δx that the fluid
-/// particle stands in front of (tangential offset below 0.75Δx), a fluid particle closer than
-/// that offset, measured along the wall normal, is moved back onto the surface and loses the
-/// part of its velocity (relative to the wall) that points into the wall. Checking every such
-/// wall particle, not just the nearest, keeps corners tight.
+/// Passes of [`wall_clamp`]: a reflection off one surface of a corner can carry a particle
+/// through the other, so the surfaces are checked again until a pass moves nothing. In a
+/// corner of interior angle θ a point needs at most ⌈π/θ⌉ reflections (the 150° slope's wedge
+/// with the bed, θ = 30°: 6).
+const CLAMP_PASSES: usize = 8;
+
+/// Keeps fluid particles in the water domain (a position clamp in the spirit of the MLPG_R
+/// collision model, METHOD.md §1.5). The domain is the intersection of the tank's half-planes
+/// (`Config::half_planes`, the surfaces the wall particles stand half a spacing behind, see
+/// [`crate::geometry`]) and, with a wave maker, the half-plane in front of the piston face at
+/// tⁿ⁺¹. A fluid particle that has crossed a surface by δ is reflected to δ in front of it and
+/// loses the part of its velocity, relative to that wall, that points into the wall.
+///
+/// Why a reflection and not a projection onto the surface: a projection maps every point
+/// beyond both surfaces of a corner to the corner itself, so two particles that cross there in
+/// the same step land on the same point, get the same forces ever after and never part (the
+/// d/40 slope tank at CFL 0.4 collapsed so at the piston's foot, t = 3.16 s). A reflection is
+/// one to one. The surfaces are checked again after a reflection, up to [`CLAMP_PASSES`]
+/// times; a particle still outside after that (only in a corner sharper than 22.5°) is
+/// projected onto each surface it is beyond, in a last pass. The domain being convex, the
+/// analytic surfaces replace the earlier test against nearby wall particles, which missed a
+/// particle that had crossed the far bed corner diagonally (the same tank, at 3.54 s).
 pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
-    let reach = 2.0 * cfg.dx;
-    let side = 0.75 * cfg.dx;
-    let Particles {
-        pos,
-        vel,
-        kind,
-        normal,
-        surface_offset,
-        ..
-    } = ps;
-    let (kind, normal, offset) = (&*kind, &*normal, &*surface_offset);
-    // The clamp moves fluid particles only, so the walls' state is read from a copy kept in
-    // the workspace (reused from step to step, no allocation once it has grown).
-    let mut walls = std::mem::take(&mut ws.wall_state);
-    walls.clear();
-    walls.extend(pos.iter().copied().zip(vel.iter().copied()));
+    // the piston's face and velocity: its wall particles all move with it
+    let piston = ws.piston_face.map(|face| {
+        let u = ps.piston.first().map_or([0.0; 2], |&w| ps.vel[w as usize]);
+        ([face, 0.0], [-1.0, 0.0], u)
+    });
+    let planes = &cfg.half_planes;
+    let Particles { pos, vel, kind, .. } = ps;
+    let kind = &*kind;
     let clamped: usize = pos
         .par_iter_mut()
         .zip(vel.par_iter_mut())
@@ -164,37 +171,33 @@ pub fn wall_clamp(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
                 return 0;
             }
             let mut hit = 0;
-            for &w in ws.nbr.of(i) {
-                let w = w as usize;
-                if kind[w] != Kind::Wall {
-                    continue;
+            for pass in 0..=CLAMP_PASSES {
+                // a reflection moves the particle twice the way back; the last pass projects
+                let back = if pass < CLAMP_PASSES { 2.0 } else { 1.0 };
+                let mut moved = false;
+                let surfaces = planes.iter().map(|&(q, n)| (q, n, [0.0; 2])).chain(piston);
+                for (q, n, uw) in surfaces {
+                    let beyond = dot(sub(*x, q), n);
+                    if beyond <= 0.0 {
+                        continue;
+                    }
+                    x[0] -= back * beyond * n[0];
+                    x[1] -= back * beyond * n[1];
+                    let vn = dot(sub(*v, uw), n);
+                    if vn > 0.0 {
+                        v[0] -= vn * n[0];
+                        v[1] -= vn * n[1];
+                    }
+                    moved = true;
                 }
-                let (xw, uw) = walls[w];
-                let d = sub(*x, xw);
-                if norm(d) > reach {
-                    continue;
-                }
-                let n = normal[w];
-                let depth = -dot(d, n); // distance in front of the wall particle
-                let tangential = norm([d[0] + depth * n[0], d[1] + depth * n[1]]);
-                let gap = offset[w];
-                if tangential > side || depth >= gap {
-                    continue;
-                }
-                let push = gap - depth;
-                x[0] -= push * n[0];
-                x[1] -= push * n[1];
-                let vn = dot(sub(*v, uw), n);
-                if vn > 0.0 {
-                    v[0] -= vn * n[0];
-                    v[1] -= vn * n[1];
+                if !moved {
+                    break;
                 }
                 hit = 1;
             }
             hit
         })
         .sum();
-    ws.wall_state = walls;
     ws.n_clamped = clamped;
 }
 
@@ -342,4 +345,117 @@ pub fn sway_acceleration(m: &crate::case::TankMotion, t: f64) -> f64 {
 /// body force is second-order accurate in time) before the gravity predictor uses it.
 pub fn sway(ws: &mut Workspace, clock: &Clock, m: &crate::case::TankMotion) {
     ws.frame_accel = [sway_acceleration(m, clock.t + 0.5 * clock.dt), 0.0];
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::particles::Kind;
+    use crate::solver::past_wall;
+
+    /// Water that crosses the corner of the piston face and the bed in one step (it falls down
+    /// the face faster than the step can resolve) must come back as distinct particles, each
+    /// at its mirror image in the two surfaces, and so must water crossing the tank's far
+    /// corner and the bed alone. Projecting onto the surfaces, as the clamp once did, put both
+    /// corner particles on the corner point itself.
+    #[test]
+    fn particles_beyond_a_corner_come_back_distinct_at_their_mirror_images() {
+        let scene = crate::case::load(
+            std::path::Path::new("cases/solitary_flume.toml"),
+            &["particles.spacing = 0.05".into()],
+        )
+        .unwrap();
+        let cfg = Config::from_scene(&scene);
+        let mut ps = crate::geometry::build(&scene);
+        let dx = cfg.dx;
+        let face = ps
+            .piston
+            .iter()
+            .map(|&w| w as usize)
+            .filter(|&w| ps.kind[w] == Kind::Wall)
+            .map(|w| ps.pos[w][0] + ps.surface_offset[w])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let far = cfg.bounds[1];
+        // (where the particle ends up after the step, where the clamp must put it)
+        let cases = [
+            ([face - 0.1 * dx, -0.2 * dx], [face + 0.1 * dx, 0.2 * dx]),
+            ([face - 0.3 * dx, -0.05 * dx], [face + 0.3 * dx, 0.05 * dx]),
+            ([face - 0.2 * dx, 0.3 * dx], [face + 0.2 * dx, 0.3 * dx]),
+            ([face + 3.0 * dx, -0.25 * dx], [face + 3.0 * dx, 0.25 * dx]),
+            ([far + 0.15 * dx, -0.1 * dx], [far - 0.15 * dx, 0.1 * dx]),
+            ([far + 0.05 * dx, -0.35 * dx], [far - 0.05 * dx, 0.35 * dx]),
+        ];
+        let first = ps.len();
+        for &(x, _) in &cases {
+            let id = ps.len() as u32;
+            ps.push(Kind::Fluid, x, dx * dx, [0.0; 2], id);
+            ps.vel[id as usize] = [-0.5, -1.0];
+        }
+        let mut ws = Workspace {
+            piston_face: Some(face),
+            ..Default::default()
+        };
+        wall_clamp(&mut ps, &mut ws, &cfg);
+        assert_eq!(ws.n_clamped, cases.len());
+        for (k, &(from, want)) in cases.iter().enumerate() {
+            let got = ps.pos[first + k];
+            let err = norm(sub(got, want));
+            assert!(
+                err < 1e-12,
+                "particle {k} from {from:?}: clamped to {got:?}, its mirror image is {want:?}"
+            );
+        }
+        // the normal velocity into each crossed wall is gone: nothing moves down or
+        // (at the piston corner) left any more
+        assert!(ps.vel[first][1] >= 0.0 && ps.vel[first][0] >= 0.0);
+    }
+
+    /// The 150° slope's toe is a wedge of 30° between the bed and the overhang: water driven into
+    /// it beyond both surfaces must come back inside, each particle on its own point, with at most
+    /// the ⌈180°/30°⌉ = 6 reflections the clamp allows for.
+    #[test]
+    fn particles_beyond_the_overhangs_wedge_come_back_inside_and_distinct() {
+        let scene = crate::case::load(
+            std::path::Path::new("cases/solitary_slope_150.toml"),
+            &["particles.spacing = 0.05".into()],
+        )
+        .unwrap();
+        let cfg = Config::from_scene(&scene);
+        let mut ps = crate::geometry::build(&scene);
+        let dx = cfg.dx;
+        let toe = cfg.half_planes[2].0;
+        let first = ps.len();
+        let mut count = 0;
+        // a fan of points beyond the bed, beyond the slope, or beyond both, near the toe
+        for a in 0..6 {
+            for r in 1..6 {
+                let phi = (-55.0 + 29.3 * a as f64 + 7.1 * r as f64).to_radians();
+                let rr = 0.13 * r as f64 * dx;
+                let x = [toe[0] + rr * phi.cos(), toe[1] + rr * phi.sin()];
+                if past_wall(&cfg.half_planes, x, 0.0).is_none() {
+                    continue;
+                }
+                let id = ps.len() as u32;
+                ps.push(Kind::Fluid, x, dx * dx, [0.0; 2], id);
+                count += 1;
+            }
+        }
+        assert!(count >= 15, "only {count} test points lie outside");
+        let mut ws = Workspace::default();
+        wall_clamp(&mut ps, &mut ws, &cfg);
+        assert_eq!(ws.n_clamped, count);
+        let moved = &ps.pos[first..];
+        for (k, &x) in moved.iter().enumerate() {
+            assert!(
+                past_wall(&cfg.half_planes, x, 1e-12).is_none(),
+                "particle {k} left outside at {x:?}"
+            );
+            for (l, &y) in moved.iter().enumerate().skip(k + 1) {
+                assert!(
+                    norm(sub(x, y)) > 1e-6 * dx,
+                    "particles {k} and {l} both clamped to {x:?}"
+                );
+            }
+        }
+    }
 }

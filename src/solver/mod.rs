@@ -144,8 +144,6 @@ pub struct Workspace {
     pub solve: SolveStats,
     /// Solves the iterative method failed and the direct fallback completed.
     pub fallback_solves: u64,
-    /// Positions and velocities copied for the wall clamp (scratch).
-    pub wall_state: Vec<([f64; 2], [f64; 2])>,
     /// Position of the piston face after the step, m (with a wave maker).
     pub piston_face: Option<f64>,
     /// Acceleration of the tank in this step, m/s² (zero unless the tank moves,
