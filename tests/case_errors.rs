@@ -263,7 +263,11 @@ fn sensor_problems() {
     assert_problem(&e, "sensor[1].name", &["unique", "sensor[0]"]);
     assert_problem(&e, "sensor[0].origin_x", &["within the tank"]);
     assert_problem(&e, "sensor[0].every", &[">= 1"]);
-    assert_problem(&e, "output.snapshots[1]", &["[0, 0.2]"]);
+    assert_problem(
+        &e,
+        "output.snapshots[1]",
+        &["[0, time.end = 0.2]", "--set 'output.snapshots=[]'"],
+    );
     assert_eq!(e.problems.len(), 4, "{e}");
 
     let wide = std::fs::read_to_string("cases/dam_break_wide.toml").unwrap();

@@ -1267,6 +1267,19 @@ fn output(
     for (k, &t) in snapshots.iter().enumerate() {
         let path = format!("output.snapshots[{k}]");
         let fine = match time {
+            // (the bound named: a run shortened with `--set time.end=…` trips on this)
+            Some(tc) if t.is_finite() && t > tc.end && t >= 0.0 => {
+                c.push(
+                    &path,
+                    num(t),
+                    format!(
+                        "a time within the run, in [0, time.end = {}] (shorten or clear the \
+                         list, e.g. --set 'output.snapshots=[]')",
+                        num(tc.end)
+                    ),
+                );
+                false
+            }
             Some(tc) => c.real(&path, t, closed(0.0, tc.end)).is_some(),
             None => c.real(&path, t, NON_NEGATIVE).is_some(),
         };
