@@ -298,6 +298,24 @@ fn method_specific_keys_are_denied() {
     assert_problem(&e, "solver.blocks", &["absent", "block_ilu0"]);
     let e = err(
         MINIMAL,
+        &["solver.preconditioner=\"amg\"", "solver.blocks=2"],
+    );
+    assert_problem(&e, "solver.blocks", &["absent", "block_ilu0"]);
+    let s = ok(MINIMAL, &["solver.preconditioner=\"amg\""]);
+    assert!(matches!(
+        s.solver,
+        LinearSolverChoice::Bicgstab {
+            preconditioner: Preconditioner::Amg,
+            ..
+        }
+    ));
+    let e = err(
+        MINIMAL,
+        &["solver.method=lu", "solver.preconditioner=\"amg\""],
+    );
+    assert_problem(&e, "solver.preconditioner", &["absent", "bicgstab"]);
+    let e = err(
+        MINIMAL,
         &["solver.preconditioner=\"block_ilu0\"", "solver.blocks=1"],
     );
     assert_problem(&e, "solver.blocks", &["2"]);

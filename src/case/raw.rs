@@ -60,7 +60,7 @@
 //!
 //! [solver]                       # optional
 //! method = "bicgstab"            # "bicgstab" | "lu", default bicgstab
-//! preconditioner = "block_ilu0"  # bicgstab only: "jacobi" | "ilu0" | "block_ilu0", default block_ilu0
+//! preconditioner = "block_ilu0"  # bicgstab only: "jacobi" | "ilu0" | "block_ilu0" | "amg", default block_ilu0
 //! blocks = 2                     # block_ilu0 only: diagonal blocks, integer in [2, 1024], default 2
 //! tolerance = 1e-8               # bicgstab only: relative residual, in (0, 1), default 1e-8
 //! max_iterations = 1000          # bicgstab only: integer >= 1, default 1000
@@ -265,6 +265,8 @@ pub enum RawPreconditioner {
     Jacobi,
     Ilu0,
     BlockIlu0,
+    /// Smoothed aggregation algebraic multigrid (src/solver/amg.rs).
+    Amg,
 }
 
 /// `[solver]`. The method has a default, so this is a struct with an optional `method`;

@@ -221,6 +221,9 @@ pub enum Preconditioner {
     BlockIlu0 {
         blocks: usize,
     },
+    /// One V-cycle of smoothed aggregation algebraic multigrid (src/solver/amg.rs), set up
+    /// afresh for each matrix.
+    Amg,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]

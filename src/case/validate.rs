@@ -850,6 +850,7 @@ fn solver(c: &mut Checker, s: Option<&RawSolver>) -> Option<LinearSolverChoice> 
                 RawPreconditioner::Jacobi => "\"jacobi\"",
                 RawPreconditioner::Ilu0 => "\"ilu0\"",
                 RawPreconditioner::BlockIlu0 => "\"block_ilu0\"",
+                RawPreconditioner::Amg => "\"amg\"",
             });
             c.absent("solver.preconditioner", pre, why);
             c.absent("solver.tolerance", s.tolerance.map(num), why);
@@ -865,6 +866,7 @@ fn solver(c: &mut Checker, s: Option<&RawSolver>) -> Option<LinearSolverChoice> 
             let preconditioner = match s.preconditioner {
                 Some(RawPreconditioner::Jacobi) => Preconditioner::Jacobi,
                 Some(RawPreconditioner::Ilu0) => Preconditioner::Ilu0,
+                Some(RawPreconditioner::Amg) => Preconditioner::Amg,
                 None | Some(RawPreconditioner::BlockIlu0) => {
                     let blocks = match s.blocks {
                         Some(b) => c.int("solver.blocks", b, 2, Some(1024)),
@@ -1322,6 +1324,7 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
                 Preconditioner::Jacobi => RawPreconditioner::Jacobi,
                 Preconditioner::Ilu0 => RawPreconditioner::Ilu0,
                 Preconditioner::BlockIlu0 { .. } => RawPreconditioner::BlockIlu0,
+                Preconditioner::Amg => RawPreconditioner::Amg,
             }),
             tolerance: Some(tolerance),
             max_iterations: Some(max_iterations as i64),
