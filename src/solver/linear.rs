@@ -3,7 +3,9 @@
 //! * [`Method::Bicgstab`]: BiCGSTAB (van der Vorst 1992, SIAM J. Sci. Stat. Comput. 13:631),
 //!   right-preconditioned with Jacobi, ILU(0) (Saad 2003, *Iterative Methods for Sparse
 //!   Linear Systems*, §10.3) or block ILU(0) (block Jacobi with ILU(0) blocks, Saad 2003
-//!   §12.1: the default, its blocks factorised and applied in parallel), warm-started from
+//!   §12.1: the default, its blocks factorised and applied in parallel) or one V-cycle of
+//!   smoothed aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996, Computing
+//!   56:179; [`super::amg`]), warm-started from
 //!   the caller's initial guess. Convergence is judged on the true relative residual
 //!   ‖b − Ax‖/‖b‖.
 //! * [`Method::Lu`]: faer's sparse LU with fill-reducing ordering (direct).
@@ -11,6 +13,7 @@
 //! A solve that does not reach its tolerance is an error carrying the iteration count and
 //! the residual reached, never a silent bad answer.
 
+use super::amg::Amg;
 use crate::case::{LinearSolverChoice, Preconditioner};
 use rayon::prelude::*;
 
@@ -129,6 +132,8 @@ pub struct LinearSolver {
     next: Vec<usize>,
     /// Right-hand side and solution in the factor's row order.
     permuted: [Vec<f64>; 2],
+    /// The multigrid hierarchy (rebuilt for each matrix, its buffers kept).
+    amg: Amg,
 }
 
 impl LinearSolver {
@@ -146,6 +151,7 @@ impl LinearSolver {
             inv: Vec::new(),
             next: Vec::new(),
             permuted: [Vec::new(), Vec::new()],
+            amg: Amg::default(),
         }
     }
 
@@ -183,6 +189,10 @@ impl LinearSolver {
                 preconditioner: Preconditioner::BlockIlu0 { .. },
                 ..
             } => "BiCGSTAB + block ILU(0)",
+            LinearSolverChoice::Bicgstab {
+                preconditioner: Preconditioner::Amg,
+                ..
+            } => "BiCGSTAB + AMG (smoothed aggregation)",
         }
     }
 
@@ -199,6 +209,7 @@ impl LinearSolver {
                     Preconditioner::Jacobi => self.setup_jacobi(a),
                     Preconditioner::Ilu0 => self.setup_ilu0(a, 1),
                     Preconditioner::BlockIlu0 { blocks } => self.setup_ilu0(a, blocks),
+                    Preconditioner::Amg => self.amg.setup(a),
                 }
                 self.bicgstab(a, b, x, preconditioner, tolerance, max_iterations)
             }
@@ -304,7 +315,7 @@ impl LinearSolver {
     }
 
     /// z = M⁻¹ r.
-    fn precondition(&mut self, kind: Preconditioner, rhs: &[f64], z: &mut [f64]) {
+    fn precondition(&mut self, kind: Preconditioner, a: &Csr, rhs: &[f64], z: &mut [f64]) {
         match kind {
             Preconditioner::Jacobi => {
                 z.par_iter_mut()
@@ -314,6 +325,7 @@ impl LinearSolver {
             }
             Preconditioner::Ilu0 => self.ilu_solve(1, rhs, z),
             Preconditioner::BlockIlu0 { blocks } => self.ilu_solve(blocks, rhs, z),
+            Preconditioner::Amg => self.amg.apply(a, rhs, z),
         }
     }
 
@@ -427,7 +439,7 @@ impl LinearSolver {
                     .zip(r.par_iter())
                     .zip(v.par_iter())
                     .for_each(|((p, r), v)| *p = r + beta * (*p - omega * v));
-                self.precondition(pc, p, z);
+                self.precondition(pc, a, p, z);
                 a.mul(z, v);
                 alpha = rho / dot(r0, v);
                 // x += alpha z (z = M⁻¹p), s = r − alpha v
@@ -445,7 +457,7 @@ impl LinearSolver {
                         residual: true_residual(a, b, x, t),
                     });
                 }
-                self.precondition(pc, s, z);
+                self.precondition(pc, a, s, z);
                 a.mul(z, t);
                 let tt = dot(t, t);
                 omega = if tt > 0.0 { dot(t, s) / tt } else { 0.0 };

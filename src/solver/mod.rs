@@ -13,6 +13,7 @@
 //! 6. corrector uⁿ⁺¹ = u* − Δt ∇p/ρ, rⁿ⁺¹ = rⁿ + Δt uⁿ⁺¹ (symplectic: see [`corrector`]);
 //! 7. particle shifting (only when on), wall clamp, sanity checks.
 
+pub mod amg;
 pub mod corrector;
 pub mod effects;
 pub mod free_surface;
