@@ -277,6 +277,65 @@ fn block_ilu0_makes_the_same_wave_with_a_few_more_iterations() {
     );
 }
 
+/// Smoothed aggregation AMG (`solver.preconditioner = "amg"`) makes the same wave as ILU(0)
+/// on the coarse flume: the crest and every pressure agree to round-off of the solver's
+/// tolerance, with far fewer iterations per step, and the run is the same bits on one thread
+/// and on two.
+#[test]
+fn amg_makes_the_same_wave_with_fewer_iterations() {
+    let run = |sets: &[&str], threads: usize| {
+        let mut o: Vec<String> = vec!["particles.spacing=0.025".into()];
+        o.extend(sets.iter().map(|s| s.to_string()));
+        let scene = case::load(Path::new("cases/solitary_flume.toml"), &o).unwrap();
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut sim = Simulation::new(scene);
+                let name = sim.stage_names().into_iter().find(|s| s.contains("solve"));
+                let (mut iterations, mut steps) = (0, 0);
+                sim.run_until(1.5, |_, r| {
+                    iterations += r.solver_iterations;
+                    steps += 1;
+                })
+                .unwrap();
+                assert_eq!(sim.fallback_solves(), 0);
+                let p = sim.particles();
+                let height = p.fluid().map(|i| p.pos[i][1]).fold(f64::MIN, f64::max);
+                (
+                    name.unwrap(),
+                    iterations as f64 / steps as f64,
+                    height,
+                    p.p.clone(),
+                )
+            })
+    };
+    let (name, it_ilu, top_ilu, p_ilu) = run(&["solver.preconditioner=\"ilu0\""], 2);
+    assert!(name.contains("ILU(0)") && !name.contains("block"), "{name}");
+    let amg = ["solver.preconditioner=\"amg\""];
+    let (name, it_amg, top_amg, p_amg) = run(&amg, 2);
+    assert!(name.contains("AMG"), "{name}");
+    let (_, _, _, p_one) = run(&amg, 1);
+    assert_eq!(p_amg, p_one, "AMG differs between one thread and two");
+    let dp = p_amg
+        .iter()
+        .zip(&p_ilu)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "AMG against ILU(0): top {:.2e} m, pressure {dp:.2e} Pa; iterations per step {it_amg:.2} against {it_ilu:.2}",
+        (top_amg - top_ilu).abs()
+    );
+    // the crest and every pressure agree to far below ρgΔx (245 Pa)
+    assert!((top_amg - top_ilu).abs() < 1e-6, "{top_amg} {top_ilu}");
+    assert!(dp < 1e-2, "pressures differ by up to {dp} Pa");
+    assert!(
+        it_amg < 0.6 * it_ilu,
+        "iterations per step: AMG {it_amg:.1}, ILU(0) {it_ilu:.1}"
+    );
+}
+
 /// The energy ledger (`Simulation::keep_energy_ledger`) is off unless asked for, and its
 /// per-stage changes add up to the water's change of energy over the run: every change of
 /// the fluid's state happens in some stage, and each is counted once.
