@@ -147,3 +147,19 @@ fn with_sensors_only_the_report_allocates() {
         }
     }
 }
+
+/// The AMG preconditioner (not the default) keeps its hierarchy's buffers from step to step:
+/// once they have grown, its steps allocate nothing either.
+#[test]
+fn an_amg_step_allocates_nothing() {
+    let _turn = turn();
+    let mut scene = flume(0.025, false);
+    let case::LinearSolverChoice::Bicgstab { preconditioner, .. } = &mut scene.solver else {
+        panic!("the flume solves by BiCGSTAB");
+    };
+    *preconditioner = case::Preconditioner::Amg;
+    for steps in [3, 9] {
+        let n = allocations(scene.clone(), 10, steps, true);
+        assert_eq!(n, 0, "{n} allocations in {steps} AMG steps");
+    }
+}
