@@ -213,39 +213,45 @@ fn a_failed_run_says_where_and_when_and_keeps_the_last_good_state() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
+/// The coarse solitary flume (spacing 0.025 m) with `sets` to t = 1.5 s on a pool of `threads`:
+/// the solve stage's name, the mean iterations per step, the crest height and the pressures.
+/// No step may need the LU fallback.
+fn flume_to_1_5_s(sets: &[&str], threads: usize) -> (String, f64, f64, Vec<f64>) {
+    let mut o: Vec<String> = vec!["particles.spacing=0.025".into()];
+    o.extend(sets.iter().map(|s| s.to_string()));
+    let scene = case::load(Path::new("cases/solitary_flume.toml"), &o).unwrap();
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(|| {
+            let mut sim = Simulation::new(scene);
+            let name = sim.stage_names().into_iter().find(|s| s.contains("solve"));
+            let (mut iterations, mut steps) = (0, 0);
+            sim.run_until(1.5, |_, r| {
+                iterations += r.solver_iterations;
+                steps += 1;
+            })
+            .unwrap();
+            assert_eq!(sim.fallback_solves(), 0, "{sets:?}: LU fallback used");
+            let p = sim.particles();
+            let height = p.fluid().map(|i| p.pos[i][1]).fold(f64::MIN, f64::max);
+            (
+                name.unwrap(),
+                iterations as f64 / steps as f64,
+                height,
+                p.p.clone(),
+            )
+        })
+}
+
 /// Block ILU(0) (`solver.preconditioner = "block_ilu0"`, the default) is a preconditioner,
 /// not a change of the equations: the solitary flume makes the same wave with it as with ILU(0), to the
 /// solver's tolerance, on one thread and on two, with a few more iterations, and its stage is
 /// named for it.
 #[test]
 fn block_ilu0_makes_the_same_wave_with_a_few_more_iterations() {
-    let run = |sets: &[&str], threads: usize| {
-        let mut o: Vec<String> = vec!["particles.spacing=0.025".into()];
-        o.extend(sets.iter().map(|s| s.to_string()));
-        let scene = case::load(Path::new("cases/solitary_flume.toml"), &o).unwrap();
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let mut sim = Simulation::new(scene);
-                let name = sim.stage_names().into_iter().find(|s| s.contains("solve"));
-                let (mut iterations, mut steps) = (0, 0);
-                sim.run_until(1.5, |_, r| {
-                    iterations += r.solver_iterations;
-                    steps += 1;
-                })
-                .unwrap();
-                let p = sim.particles();
-                let height = p.fluid().map(|i| p.pos[i][1]).fold(f64::MIN, f64::max);
-                (
-                    name.unwrap(),
-                    iterations as f64 / steps as f64,
-                    height,
-                    p.p.clone(),
-                )
-            })
-    };
+    let run = flume_to_1_5_s;
     let (name, it_whole, top_whole, p_whole) = run(&["solver.preconditioner=\"ilu0\""], 2);
     assert!(name.contains("ILU(0)") && !name.contains("block"), "{name}");
     let blocked = ["solver.preconditioner=\"block_ilu0\"", "solver.blocks=2"];
@@ -283,34 +289,7 @@ fn block_ilu0_makes_the_same_wave_with_a_few_more_iterations() {
 /// and on two.
 #[test]
 fn amg_makes_the_same_wave_with_fewer_iterations() {
-    let run = |sets: &[&str], threads: usize| {
-        let mut o: Vec<String> = vec!["particles.spacing=0.025".into()];
-        o.extend(sets.iter().map(|s| s.to_string()));
-        let scene = case::load(Path::new("cases/solitary_flume.toml"), &o).unwrap();
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let mut sim = Simulation::new(scene);
-                let name = sim.stage_names().into_iter().find(|s| s.contains("solve"));
-                let (mut iterations, mut steps) = (0, 0);
-                sim.run_until(1.5, |_, r| {
-                    iterations += r.solver_iterations;
-                    steps += 1;
-                })
-                .unwrap();
-                assert_eq!(sim.fallback_solves(), 0);
-                let p = sim.particles();
-                let height = p.fluid().map(|i| p.pos[i][1]).fold(f64::MIN, f64::max);
-                (
-                    name.unwrap(),
-                    iterations as f64 / steps as f64,
-                    height,
-                    p.p.clone(),
-                )
-            })
-    };
+    let run = flume_to_1_5_s;
     let (name, it_ilu, top_ilu, p_ilu) = run(&["solver.preconditioner=\"ilu0\""], 2);
     assert!(name.contains("ILU(0)") && !name.contains("block"), "{name}");
     let amg = ["solver.preconditioner=\"amg\""];
