@@ -17,7 +17,12 @@
 //!   p = 0) is in no aggregate and left to the smoother;
 //! * the tentative prolongator P̃, piecewise constant on the aggregates (the constant is the
 //!   near null space of the Neumann-like interior rows), smoothed by one damped Jacobi step:
-//!   P = (I − ω D⁻¹A) P̃ with ω = 4/3 / ρ(D⁻¹A), ρ bounded by Gershgorin's rows;
+//!   P = (I − ω D⁻¹A) P̃ with ω = 4/3 / ρ(D⁻¹A), ρ estimated by 15 power iterations. Not
+//!   Gershgorin's bound: on the shipped 90° slope tank the bound grows from 2.2 to about 4 as
+//!   the wave runs up the wall (a few rows of disordered particles, whose interpolation
+//!   coefficients have both signs), the power estimate from 1.4 to about 2.1 (the bound stays
+//!   a ceiling), and with the larger ω BiCGSTAB's mean iterations over the 9 s run fell from
+//!   14.6 to 12.2;
 //! * restriction R = Pᵀ and the Galerkin coarse operator A_c = R Â P (on the finest level
 //!   R D⁻¹ A P, the scaling folded into R's columns; the coarse levels are not scaled again).
 //!
@@ -50,6 +55,8 @@ const MIN_CHUNK: usize = 4096;
 /// Ranges of rows the setup's products are cut into (a fixed count: each row is computed
 /// alone, so the values do not depend on it; it shares the work between threads).
 const PARTS: usize = 16;
+/// Power iterations estimating ρ(D⁻¹A) for the prolongator's smoothing.
+const POWER_ITERATIONS: usize = 15;
 const NONE: u32 = u32::MAX;
 const JOINED: u32 = 1 << 31;
 
@@ -453,14 +460,17 @@ fn aggregate(a: &Csr, inv_diag: &[f64], agg: &mut Vec<u32>) -> usize {
 
 /// P = (I − ω D⁻¹A) P̃ (see the module comment), rows sorted by column.
 fn smoothed_prolongator(a: &Csr, lev: &mut Level, nc: usize, parts: &mut Vec<Part>) {
-    let (inv_diag, agg) = (&lev.inv_diag, &lev.agg);
     // ρ(D⁻¹A) ≤ max over rows of Σ_j |a_ij / a_ii| (Gershgorin); a max does not depend on the
-    // order it is taken in
-    let rho = (0..a.n)
+    // order it is taken in. That bound is set by a few rows and grows to twice ρ in a developed
+    // flow (see the module comment), so ρ is estimated by power iterations, the bound kept as
+    // a ceiling (the ratio of norms can overshoot ρ for a nonnormal matrix)
+    let gershgorin = (0..a.n)
         .into_par_iter()
         .with_min_len(4096)
-        .map(|i| a.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * inv_diag[i].abs())
+        .map(|i| a.row(i).1.iter().map(|v| v.abs()).sum::<f64>() * lev.inv_diag[i].abs())
         .reduce(|| 0.0, f64::max);
+    let rho = spectral_radius(a, &lev.inv_diag, &mut lev.res, &mut lev.old).min(gershgorin);
+    let (inv_diag, agg) = (&lev.inv_diag, &lev.agg);
     let omega = if rho > 0.0 { 4.0 / 3.0 / rho } else { 0.0 };
     build_rows(a.n, nc, &mut lev.p, parts, |i, part, start| {
         let scale = omega * inv_diag[i];
@@ -476,6 +486,48 @@ fn smoothed_prolongator(a: &Csr, lev: &mut Level, nc: usize, parts: &mut Vec<Par
             }
         }
     });
+}
+
+/// An estimate of ρ(D⁻¹A): the last norm ratio of [`POWER_ITERATIONS`] power iterations from
+/// a fixed pseudo-random vector, `x` and `y` their scratch. The products are row by row and the
+/// norms serial sums, so the estimate does not depend on the threads.
+fn spectral_radius(a: &Csr, inv_diag: &[f64], x: &mut Vec<f64>, y: &mut Vec<f64>) -> f64 {
+    let n = a.n;
+    x.clear();
+    // not a smooth vector (D⁻¹A maps those to almost 0)
+    x.extend((0..n).map(|i| {
+        let h = (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        (h >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }));
+    y.clear();
+    y.resize(n, 0.0);
+    let norm = |v: &[f64]| v.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let mut nx = norm(x);
+    let mut rho = 0.0;
+    for _ in 0..POWER_ITERATIONS {
+        y.par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, yi)| {
+                let (c, v) = a.row(i);
+                *yi = inv_diag[i]
+                    * c.iter()
+                        .zip(v)
+                        .map(|(&j, &v)| v * x[j as usize])
+                        .sum::<f64>();
+            });
+        let ny = norm(y);
+        if ny == 0.0 || nx == 0.0 {
+            break;
+        }
+        rho = ny / nx;
+        let s = 1.0 / ny;
+        for (xi, yi) in x.iter_mut().zip(y.iter()) {
+            *xi = yi * s;
+        }
+        nx = 1.0;
+    }
+    rho
 }
 
 /// Sorts a row's entries by column (insertion sort: the rows are short).
@@ -685,7 +737,7 @@ mod tests {
     }
 
     /// With 4× and 16× the rows, AMG's iterations grow far less than ILU(0)'s (on this model
-    /// 7, 10, 13 against ILU(0)'s 42, 68, 119: not quite bounded, the convection making it
+    /// 7, 8, 14 against ILU(0)'s 42, 68, 119: not quite bounded, the convection making it
     /// nonsymmetric costs the V-cycle some; with the symmetric Laplacian they are 7, 8, 10, and
     /// on the flume's own matrices 4 to 7 from 5k to 144k rows); both reach the tolerance and
     /// the solution.
