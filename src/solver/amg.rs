@@ -738,9 +738,10 @@ mod tests {
 
     /// With 4× and 16× the rows, AMG's iterations grow far less than ILU(0)'s (on this model
     /// 7, 8, 14 against ILU(0)'s 42, 68, 119: not quite bounded, the convection making it
-    /// nonsymmetric costs the V-cycle some; with the symmetric Laplacian they are 7, 8, 10, and
-    /// on the flume's own matrices 4 to 7 from 5k to 144k rows); both reach the tolerance and
-    /// the solution.
+    /// nonsymmetric costs the V-cycle some; with Gershgorin's weight, before the power
+    /// estimate, the symmetric Laplacian took 7, 8, 10 and the flume's own matrices 4 to 7 from
+    /// 5k to 144k rows); both reach the tolerance and the solution. The 16× count is at the
+    /// test's 2× limit.
     #[test]
     fn amg_iterations_stay_bounded_as_the_grid_is_refined() {
         let mut amg_its = Vec::new();
