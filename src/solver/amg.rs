@@ -255,7 +255,7 @@ fn cycle(
         });
     let mut nb = std::mem::take(&mut rest[0].b);
     let mut nx = std::mem::take(&mut rest[0].x);
-    mul_rows(&lev.r, res, &mut nb);
+    lev.r.mul(res, &mut nb);
     cycle(rest, mats, coarse, l + 1, &mats[l + 1], &nb, &mut nx);
     // x += P x_c
     let p = &lev.p;
@@ -273,17 +273,6 @@ fn cycle(
     rest[0].b = nb;
     rest[0].x = nx;
     sweep(a, &lev.inv_diag, b, x, &mut lev.old, true, true);
-}
-
-/// y = M x for a rectangular M (`m.n` rows), in parallel over rows.
-fn mul_rows(m: &Csr, x: &[f64], y: &mut [f64]) {
-    y.par_iter_mut()
-        .enumerate()
-        .with_min_len(512)
-        .for_each(|(i, yi)| {
-            let (c, v) = m.row(i);
-            *yi = c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum();
-        });
 }
 
 /// Rows per Gauss–Seidel chunk of an n-row level: a function of n only.
@@ -505,17 +494,8 @@ fn spectral_radius(a: &Csr, inv_diag: &[f64], x: &mut Vec<f64>, y: &mut Vec<f64>
     let mut nx = norm(x);
     let mut rho = 0.0;
     for _ in 0..POWER_ITERATIONS {
-        y.par_iter_mut()
-            .enumerate()
-            .with_min_len(512)
-            .for_each(|(i, yi)| {
-                let (c, v) = a.row(i);
-                *yi = inv_diag[i]
-                    * c.iter()
-                        .zip(v)
-                        .map(|(&j, &v)| v * x[j as usize])
-                        .sum::<f64>();
-            });
+        a.mul(x, y);
+        y.iter_mut().zip(inv_diag).for_each(|(y, d)| *y *= d);
         let ny = norm(y);
         if ny == 0.0 || nx == 0.0 {
             break;

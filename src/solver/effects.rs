@@ -353,6 +353,16 @@ mod tests {
     use crate::particles::Kind;
     use crate::solver::past_wall;
 
+    /// The case's run parameters and initial particles at a 0.05 m spacing.
+    fn coarse_tank(case: &str) -> (Config, Particles) {
+        let scene = crate::case::load(
+            std::path::Path::new(case),
+            &["particles.spacing = 0.05".into()],
+        )
+        .unwrap();
+        (Config::from_scene(&scene), crate::geometry::build(&scene))
+    }
+
     /// Water that crosses the corner of the piston face and the bed in one step (it falls down
     /// the face faster than the step can resolve) must come back as distinct particles, each
     /// at its mirror image in the two surfaces, and so must water crossing the tank's far
@@ -360,13 +370,7 @@ mod tests {
     /// corner particles on the corner point itself.
     #[test]
     fn particles_beyond_a_corner_come_back_distinct_at_their_mirror_images() {
-        let scene = crate::case::load(
-            std::path::Path::new("cases/solitary_flume.toml"),
-            &["particles.spacing = 0.05".into()],
-        )
-        .unwrap();
-        let cfg = Config::from_scene(&scene);
-        let mut ps = crate::geometry::build(&scene);
+        let (cfg, mut ps) = coarse_tank("cases/solitary_flume.toml");
         let dx = cfg.dx;
         let face = ps
             .piston
@@ -415,13 +419,7 @@ mod tests {
     /// the ⌈180°/30°⌉ = 6 reflections the clamp allows for.
     #[test]
     fn particles_beyond_the_overhangs_wedge_come_back_inside_and_distinct() {
-        let scene = crate::case::load(
-            std::path::Path::new("cases/solitary_slope_150.toml"),
-            &["particles.spacing = 0.05".into()],
-        )
-        .unwrap();
-        let cfg = Config::from_scene(&scene);
-        let mut ps = crate::geometry::build(&scene);
+        let (cfg, mut ps) = coarse_tank("cases/solitary_slope_150.toml");
         let dx = cfg.dx;
         let toe = cfg.half_planes[2].0;
         let first = ps.len();

@@ -17,7 +17,8 @@ use super::amg::Amg;
 use crate::case::{LinearSolverChoice, Preconditioner};
 use rayon::prelude::*;
 
-/// A square sparse matrix in compressed-row form, columns sorted within each row.
+/// A sparse matrix in compressed-row form, columns sorted within each row: square for the
+/// pressure system, `n` rows of a rectangular one for AMG's transfer operators.
 #[derive(Debug, Clone, Default)]
 pub struct Csr {
     pub n: usize,
@@ -74,7 +75,7 @@ impl Csr {
         (&self.col[r.clone()], &self.val[r])
     }
 
-    /// y = A x, in parallel over rows.
+    /// y = A x, in parallel over rows (one entry of `y` per row).
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
         y.par_iter_mut()
             .enumerate()
