@@ -254,7 +254,17 @@ impl Simulation {
 
     /// Takes one step, no further than `t_target`. On failure the state is rolled back to
     /// the start of the step.
+    ///
+    /// The step runs on a thread of rayon's pool (`rayon::scope` moves it there when it is
+    /// called from outside, as the CLI, the FMU and the ROS 2 node do; inside a pool it runs in
+    /// place). From outside, each of the step's hundred or so parallel loops would otherwise
+    /// be queued to the pool on its own, the caller sleeping and waking for every one: on this
+    /// machine that made the 1 570-particle dam break 1.6× slower on two threads.
     pub fn step_towards(&mut self, t_target: f64) -> Result<StepReport, StepError> {
+        rayon::scope(|_| self.step_in_pool(t_target))
+    }
+
+    fn step_in_pool(&mut self, t_target: f64) -> Result<StepReport, StepError> {
         let start = Instant::now();
         let (dt, dt_limit) = time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
         let clock = Clock {

@@ -4,12 +4,13 @@
 //! A counting `#[global_allocator]` wraps the system allocator and counts every allocation
 //! (alloc, alloc_zeroed, realloc) on every thread while counting is switched on. The scenes
 //! are stepped inside a local rayon pool's `install`, as a front end that owns its pool does:
-//! a parallel loop started from outside the pool goes through rayon's global injector queue,
-//! a crossbeam `Injector` that allocates a new block of 63 job slots every 63 injections (a
-//! step runs a hundred or more parallel loops, about ten per BiCGSTAB iteration: 5
-//! allocations in 3 steps of the coarse flume, measured). Inside `install` the loops are
-//! pushed onto the worker's own deque, whose buffer keeps its capacity; rayon then allocates
-//! nothing either.
+//! there the step's loops are pushed onto the worker's own deque, whose buffer keeps its
+//! capacity, and rayon allocates nothing. A front end that steps from its own thread (the
+//! CLI, the FMU, the ROS 2 node) has the whole step queued to the global pool by
+//! `Simulation::step_towards`, through rayon's global injector queue, a crossbeam `Injector`
+//! that allocates a new block of 63 job slots every 63 injections: one block per 63 steps,
+//! which the last test checks (before the step was moved into the pool each of its hundred or
+//! more loops was queued on its own: 23 allocations in 9 steps of the coarse flume).
 //!
 //! What still allocates, on purpose, and is asserted exactly here: a step's `StepReport`
 //! carries the readings of the scene's sensors in a `Vec` the caller takes (one allocation a
@@ -70,26 +71,29 @@ fn allocations(scene: case::Scene, warm: usize, steps: usize, moving: bool) -> u
         .num_threads(2)
         .build()
         .unwrap();
-    pool.install(|| {
-        let mut sim = Simulation::new(scene);
-        for _ in 0..warm {
-            sim.step_towards(f64::INFINITY).unwrap();
-        }
-        let mut reports = Vec::with_capacity(steps);
-        COUNT.store(0, Ordering::SeqCst);
-        COUNTING.store(true, Ordering::SeqCst);
-        for _ in 0..steps {
-            reports.push(sim.step_towards(f64::INFINITY).unwrap());
-        }
-        COUNTING.store(false, Ordering::SeqCst);
-        assert_eq!(sim.fallback_solves(), 0, "the LU fallback ran");
-        assert!(
-            !moving || reports.iter().all(|r| r.solver_iterations > 0),
-            "a step without a pressure solve: the scene is too quiet to test"
-        );
-        drop(reports);
-        COUNT.load(Ordering::SeqCst)
-    })
+    pool.install(|| count_steps(scene, warm, steps, moving))
+}
+
+/// [`allocations`] on the calling thread, whatever pool (if any) it belongs to.
+fn count_steps(scene: case::Scene, warm: usize, steps: usize, moving: bool) -> usize {
+    let mut sim = Simulation::new(scene);
+    for _ in 0..warm {
+        sim.step_towards(f64::INFINITY).unwrap();
+    }
+    let mut reports = Vec::with_capacity(steps);
+    COUNT.store(0, Ordering::SeqCst);
+    COUNTING.store(true, Ordering::SeqCst);
+    for _ in 0..steps {
+        reports.push(sim.step_towards(f64::INFINITY).unwrap());
+    }
+    COUNTING.store(false, Ordering::SeqCst);
+    assert_eq!(sim.fallback_solves(), 0, "the LU fallback ran");
+    assert!(
+        !moving || reports.iter().all(|r| r.solver_iterations > 0),
+        "a step without a pressure solve: the scene is too quiet to test"
+    );
+    drop(reports);
+    COUNT.load(Ordering::SeqCst)
 }
 
 /// The solitary flume with every optional stage on (viscosity, damping, shifting, collision,
@@ -161,5 +165,29 @@ fn an_amg_step_allocates_nothing() {
     for steps in [3, 9] {
         let n = allocations(scene.clone(), 10, steps, true);
         assert_eq!(n, 0, "{n} allocations in {steps} AMG steps");
+    }
+}
+
+/// Stepped from a thread outside any rayon pool, as the CLI, the FMU and the ROS 2 node step
+/// it: `Simulation::step_towards` moves the whole step onto a thread of the global pool, so
+/// only the step itself goes through the global injector queue (a new block of 63 slots every
+/// 63 steps), not each of its parallel loops (5 blocks in 3 steps, measured before: every
+/// loop was queued on its own and the caller slept and woke for it, which made the
+/// 1 570-particle dam break 1.5× slower, `benches/results/step_outside_pool.md`).
+#[test]
+fn a_step_driven_from_outside_the_pool_queues_only_itself() {
+    let _turn = turn();
+    assert!(
+        rayon::current_thread_index().is_none(),
+        "the test thread is in a pool"
+    );
+    let scene = flume(0.025, false);
+    for steps in [9, 30] {
+        let n = count_steps(scene.clone(), 10, steps, true);
+        let blocks = steps.div_ceil(63);
+        assert!(
+            n <= blocks,
+            "{n} allocations in {steps} steps stepped from outside the pool (at most {blocks}: the global queue's blocks for the steps themselves)"
+        );
     }
 }
