@@ -259,7 +259,8 @@ impl Simulation {
     /// called from outside, as the CLI, the FMU and the ROS 2 node do; inside a pool it runs in
     /// place). From outside, each of the step's hundred or so parallel loops would otherwise
     /// be queued to the pool on its own, the caller sleeping and waking for every one: on this
-    /// machine that made the 1 570-particle dam break 1.6× slower on two threads.
+    /// machine that made the 1 570-particle dam break 1.55× slower on one thread and two
+    /// (`benches/results/step_outside_pool.md`).
     pub fn step_towards(&mut self, t_target: f64) -> Result<StepReport, StepError> {
         rayon::scope(|_| self.step_in_pool(t_target))
     }

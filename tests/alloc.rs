@@ -171,9 +171,9 @@ fn an_amg_step_allocates_nothing() {
 /// Stepped from a thread outside any rayon pool, as the CLI, the FMU and the ROS 2 node step
 /// it: `Simulation::step_towards` moves the whole step onto a thread of the global pool, so
 /// only the step itself goes through the global injector queue (a new block of 63 slots every
-/// 63 steps), not each of its parallel loops (5 blocks in 3 steps, measured before: every
-/// loop was queued on its own and the caller slept and woke for it, which made the
-/// 1 570-particle dam break 1.5× slower, `benches/results/step_outside_pool.md`).
+/// 63 steps), not each of its parallel loops (23 allocations in 9 steps, measured before:
+/// every loop was queued on its own and the caller slept and woke for it, which made the
+/// 1 570-particle dam break 1.55× slower, `benches/results/step_outside_pool.md`).
 #[test]
 fn a_step_driven_from_outside_the_pool_queues_only_itself() {
     let _turn = turn();
