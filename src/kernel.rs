@@ -27,6 +27,12 @@ impl Kernel {
         Self { kind, h, alpha }
     }
 
+    /// The normalisation α of W = α f(q), 1/m².
+    #[inline]
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
     /// Support radius, m (2h for both kernels).
     #[inline]
     pub fn support(&self) -> f64 {

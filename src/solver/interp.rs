@@ -7,7 +7,7 @@
 //!   and linear fields exactly. Where M is near singular (fewer than three non-collinear
 //!   neighbours, as in a splash) the weights fall back to Shepard's.
 
-use crate::case::Interpolation;
+use crate::case::{Interpolation, KernelKind};
 use crate::kernel::Kernel;
 
 /// Computes interpolation weights at `x` over candidate particles `cand` (indices into `pos`,
@@ -33,19 +33,184 @@ pub fn weights(
     )
 }
 
-/// [`weights`] over candidates already gathered into contiguous arrays (`pos[s]`, `vol[s]` of
-/// slot s): the same arithmetic in the same order, so the same bits, without the indirection.
-/// The pressure assembly evaluates M + 1 points over one particle's candidates and gathers
-/// them once.
-pub fn weights_gathered(
-    method: Interpolation,
+/// Candidates gathered once for many evaluation points (the pressure assembly evaluates M + 1
+/// points over one particle's candidates), as separate coordinate arrays so that the kernel
+/// loop of [`Gathered::weights_dense`] vectorises.
+#[derive(Default)]
+pub struct Gathered {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vol: Vec<f64>,
+    /// Per slot: the unscaled kernel weight ω_s, then the weight φ_s (dense, zero outside).
+    pub w: Vec<f64>,
+    /// Per slot: (x_s − x)/h and (y_s − y)/h of the last evaluation point.
+    a: Vec<f64>,
+    b: Vec<f64>,
+    sparse: Vec<(u32, f64)>,
+}
+
+impl Gathered {
+    /// Empties the candidate arrays.
+    pub fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.vol.clear();
+    }
+
+    /// Appends one candidate.
+    pub fn push(&mut self, p: [f64; 2], vol: f64) {
+        self.x.push(p[0]);
+        self.y.push(p[1]);
+        self.vol.push(vol);
+    }
+
+    /// The weights of [`weights`] at `x` over the gathered candidates, dense: `self.w[s]` for
+    /// every slot s, zero outside the support. Returns false when no candidate lies inside it.
+    ///
+    /// For the linear MLS with the Wendland kernel (the default) the kernel values are taken in
+    /// one branch-free pass over all slots, which the compiler vectorises, and the sums run in
+    /// slot order as in [`weights`]: a slot outside the support adds an exact zero to each of
+    /// them, so the weights are the same to the bit (tested against [`weights`]). Other
+    /// methods and kernels go through [`weights`] and are scattered.
+    pub fn weights_dense(&mut self, method: Interpolation, kernel: &Kernel, x: [f64; 2]) -> bool {
+        let n = self.x.len();
+        self.w.clear();
+        self.w.resize(n, 0.0);
+        if method != Interpolation::Mls || kernel.kind != KernelKind::WendlandC2 {
+            let (px, py, vol) = (&self.x, &self.y, &self.vol);
+            let mut sparse = std::mem::take(&mut self.sparse);
+            let inside = weights_by(
+                method,
+                kernel,
+                x,
+                n,
+                |s| [px[s], py[s]],
+                |s| vol[s],
+                &mut sparse,
+            );
+            for &(s, w) in &sparse {
+                self.w[s as usize] = w;
+            }
+            self.sparse = sparse;
+            return inside;
+        }
+        self.a.resize(n, 0.0);
+        self.b.resize(n, 0.0);
+        let inv_h = 1.0 / kernel.h;
+        wendland_pass(
+            kernel,
+            x,
+            inv_h,
+            &self.x,
+            &self.y,
+            &self.vol,
+            &mut self.w,
+            &mut self.a,
+            &mut self.b,
+        );
+        let mut inside = false;
+        let mut sum = 0.0;
+        let (mut m00, mut m01, mut m02, mut m11, mut m12, mut m22) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for ((&w, &a), &b) in self.w.iter().zip(&self.a).zip(&self.b) {
+            inside |= w > 0.0;
+            sum += w;
+            m00 += w;
+            m01 += w * a;
+            m02 += w * b;
+            m11 += w * a * a;
+            m12 += w * a * b;
+            m22 += w * b * b;
+        }
+        if !inside {
+            return false;
+        }
+        let c00 = m11 * m22 - m12 * m12;
+        let c01 = m02 * m12 - m01 * m22;
+        let c02 = m01 * m12 - m02 * m11;
+        let det = m00 * c00 + m01 * c01 + m02 * c02;
+        if det > 1e-3 * m00 * m00 * m00 {
+            let (c0, c1, c2) = (c00 / det, c01 / det, c02 / det);
+            for ((w, &a), &b) in self.w.iter_mut().zip(&self.a).zip(&self.b) {
+                *w *= c0 + c1 * a + c2 * b;
+            }
+        } else {
+            for w in self.w.iter_mut() {
+                *w /= sum;
+            }
+        }
+        true
+    }
+}
+
+/// ω_s = W(|x_s − x|) V_s for every slot (Wendland C2, zero at and past q = 2), and the
+/// scaled offsets a_s, b_s. Branch-free: the same operations as [`Kernel::w`] inside the
+/// support, an exact zero outside it.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn wendland_pass_body(
     kernel: &Kernel,
     x: [f64; 2],
-    pos: &[[f64; 2]],
+    inv_h: f64,
+    px: &[f64],
+    py: &[f64],
     vol: &[f64],
-    out: &mut Vec<(u32, f64)>,
-) -> bool {
-    weights_by(method, kernel, x, pos.len(), |s| pos[s], |s| vol[s], out)
+    w: &mut [f64],
+    a: &mut [f64],
+    b: &mut [f64],
+) {
+    let (h, alpha) = (kernel.h, kernel.alpha());
+    let n = w.len();
+    let (px, py, vol, a, b) = (&px[..n], &py[..n], &vol[..n], &mut a[..n], &mut b[..n]);
+    for s in 0..n {
+        let (dx, dy) = (px[s] - x[0], py[s] - x[1]);
+        let q = (dx * dx + dy * dy).sqrt() / h;
+        let t = (1.0 - 0.5 * q).max(0.0);
+        let t2 = t * t;
+        w[s] = alpha * t2 * t2 * (2.0 * q + 1.0) * vol[s];
+        a[s] = dx * inv_h;
+        b[s] = dy * inv_h;
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn wendland_pass(
+    kernel: &Kernel,
+    x: [f64; 2],
+    inv_h: f64,
+    px: &[f64],
+    py: &[f64],
+    vol: &[f64],
+    w: &mut [f64],
+    a: &mut [f64],
+    b: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above). AVX2 changes the width of the
+            // vector operations, not their results (no fused multiply-add is enabled).
+            unsafe { wendland_pass_avx2(kernel, x, inv_h, px, py, vol, w, a, b) };
+            return;
+        }
+    }
+    wendland_pass_body(kernel, x, inv_h, px, py, vol, w, a, b);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(clippy::too_many_arguments)]
+#[target_feature(enable = "avx2")]
+unsafe fn wendland_pass_avx2(
+    kernel: &Kernel,
+    x: [f64; 2],
+    inv_h: f64,
+    px: &[f64],
+    py: &[f64],
+    vol: &[f64],
+    w: &mut [f64],
+    a: &mut [f64],
+    b: &mut [f64],
+) {
+    wendland_pass_body(kernel, x, inv_h, px, py, vol, w, a, b);
 }
 
 #[inline(always)]
@@ -215,5 +380,72 @@ mod tests {
         ));
         let one: f64 = out.iter().map(|&(_, w)| w).sum();
         assert!((one - 1.0).abs() < 1e-12);
+    }
+
+    /// The dense weights of the pressure assembly are those of [`weights`], bit for bit, for
+    /// every method and kernel, at interior, edge and unsupported points and on a line of
+    /// particles (where the linear fit falls back to Shepard's).
+    #[test]
+    fn dense_weights_are_the_sparse_weights_to_the_bit() {
+        let dx = 0.01;
+        let mut s = 7u64;
+        let mut rnd = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut cloud = Vec::new();
+        for i in 0..8 {
+            for j in 0..8 {
+                cloud.push([
+                    i as f64 * dx + 0.3 * dx * rnd(),
+                    j as f64 * dx + 0.3 * dx * rnd(),
+                ]);
+            }
+        }
+        let line: Vec<[f64; 2]> = (0..8).map(|i| [i as f64 * dx, 0.02]).collect();
+        let mut checked = [0usize; 2];
+        for pos in [&cloud, &line] {
+            let vol: Vec<f64> = (0..pos.len())
+                .map(|_| dx * dx * (1.0 + 0.1 * rnd()))
+                .collect();
+            let cand: Vec<u32> = (0..pos.len() as u32).collect();
+            let mut g = Gathered::default();
+            for (&p, &v) in pos.iter().zip(&vol) {
+                g.push(p, v);
+            }
+            for kind in [KernelKind::WendlandC2, KernelKind::CubicSpline] {
+                let k = Kernel::new(kind, 1.3 * dx);
+                for method in [
+                    Interpolation::Mls,
+                    Interpolation::Shepard,
+                    Interpolation::MlsQuadratic,
+                ] {
+                    for x in [[0.035, 0.041], [0.0, 0.0], [0.07, 0.02], [0.5, 0.5]] {
+                        let mut sparse = Vec::new();
+                        let inside = weights(method, &k, x, &cand, pos, &vol, &mut sparse);
+                        assert_eq!(
+                            g.weights_dense(method, &k, x),
+                            inside,
+                            "{method:?} at {x:?}"
+                        );
+                        let mut want = vec![0.0; pos.len()];
+                        for &(s, w) in &sparse {
+                            want[s as usize] = w;
+                        }
+                        for (s, (&got, &want)) in g.w.iter().zip(&want).enumerate() {
+                            assert_eq!(
+                                got.to_bits() & !(1 << 63),
+                                want.to_bits() & !(1 << 63),
+                                "{kind:?} {method:?} at {x:?}, slot {s}: {got:e} against {want:e}"
+                            );
+                        }
+                        checked[inside as usize] += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked[0] > 0 && checked[1] > 0, "{checked:?}");
     }
 }

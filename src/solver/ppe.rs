@@ -37,7 +37,7 @@
 //!
 //! All rows are scaled to units of Pa/m² so that one residual norm weighs them alike.
 
-use super::interp::weights_gathered;
+use super::interp::Gathered;
 use super::{Clock, Config, Workspace, dot, norm, sub};
 use crate::case::CentreTerm;
 use crate::particles::{Kind, Particles};
@@ -51,8 +51,10 @@ pub const ROW_BLOCK: usize = 256;
 #[derive(Default)]
 pub struct Scratch {
     pub cand: Vec<u32>,
-    pub pos: Vec<[f64; 2]>,
-    pub vol: Vec<f64>,
+    /// The candidates' positions and volumes, and the dense weights at one point.
+    pub gathered: Gathered,
+    /// The candidates' u* (the field whose divergence the row integrates).
+    pub u: Vec<[f64; 2]>,
     pub w: Vec<(u32, f64)>,
     pub coef: Vec<f64>,
     /// The unit normals n_k of the M circle points (computed once, not per row).
@@ -335,19 +337,21 @@ fn rankine_row(
 ) -> f64 {
     let Scratch {
         cand,
-        pos,
-        vol,
-        w,
+        gathered: g,
+        u: u_cand,
         coef,
         circle,
+        ..
     } = sc;
     cand.clear();
     cand.push(i as u32);
     cand.extend_from_slice(ws.nbr.of(i));
-    pos.clear();
-    pos.extend(cand.iter().map(|&j| ps.pos[j as usize]));
-    vol.clear();
-    vol.extend(cand.iter().map(|&j| ps.vol[j as usize]));
+    g.clear();
+    for &j in cand.iter() {
+        g.push(ps.pos[j as usize], ps.vol[j as usize]);
+    }
+    u_cand.clear();
+    u_cand.extend(cand.iter().map(|&j| ws.u_div[j as usize]));
     coef.clear();
     coef.resize(cand.len(), 0.0);
     let m = cfg.m_points;
@@ -364,13 +368,13 @@ fn rankine_row(
     let mut div = 0.0;
     for &nk in circle.iter() {
         let xk = [xi[0] + r * nk[0], xi[1] + r * nk[1]];
-        if !weights_gathered(cfg.interp, &cfg.kernel, xk, pos, vol, w) {
+        if !g.weights_dense(cfg.interp, &cfg.kernel, xk) {
             continue;
         }
+        // Slots outside the support have weight zero and add exact zeros.
         let mut u = [0.0; 2];
-        for &(s, wt) in w.iter() {
-            coef[s as usize] += wt * inv_m;
-            let v = ws.u_div[cand[s as usize] as usize];
+        for ((c, &wt), v) in coef.iter_mut().zip(&g.w).zip(u_cand.iter()) {
+            *c += wt * inv_m;
             u[0] += wt * v[0];
             u[1] += wt * v[1];
         }
@@ -378,9 +382,9 @@ fn rankine_row(
     }
     match cfg.centre {
         CentreTerm::Interpolated => {
-            weights_gathered(cfg.interp, &cfg.kernel, xi, pos, vol, w);
-            for &(s, wt) in w.iter() {
-                coef[s as usize] -= wt;
+            g.weights_dense(cfg.interp, &cfg.kernel, xi);
+            for (c, &wt) in coef.iter_mut().zip(&g.w) {
+                *c -= wt;
             }
         }
         CentreTerm::Particle => coef[0] -= 1.0,
