@@ -322,6 +322,7 @@ impl LinearSolver {
                 z.par_iter_mut()
                     .zip(rhs.par_iter())
                     .zip(self.inv_diag.par_iter())
+                    .with_min_len(VECTOR_TASK)
                     .for_each(|((z, r), d)| *z = r * d);
             }
             Preconditioner::Ilu0 => self.ilu_solve(1, rhs, z),
@@ -344,6 +345,7 @@ impl LinearSolver {
         let inv = &self.inv;
         z.par_iter_mut()
             .zip(inv.par_iter())
+            .with_min_len(VECTOR_TASK)
             .for_each(|(z, &r)| *z = pz[r as usize]);
         self.permuted = [pr, pz];
     }
@@ -415,6 +417,7 @@ impl LinearSolver {
             a.mul(x, r);
             r.par_iter_mut()
                 .zip(b.par_iter())
+                .with_min_len(VECTOR_TASK)
                 .for_each(|(r, b)| *r = b - *r);
             let mut res = norm(r) / bnorm;
             if res <= tol {
@@ -439,6 +442,7 @@ impl LinearSolver {
                 p.par_iter_mut()
                     .zip(r.par_iter())
                     .zip(v.par_iter())
+                    .with_min_len(VECTOR_TASK)
                     .for_each(|((p, r), v)| *p = r + beta * (*p - omega * v));
                 self.precondition(pc, a, p, z);
                 a.mul(z, v);
@@ -446,10 +450,12 @@ impl LinearSolver {
                 // x += alpha z (z = M⁻¹p), s = r − alpha v
                 x.par_iter_mut()
                     .zip(z.par_iter())
+                    .with_min_len(VECTOR_TASK)
                     .for_each(|(x, z)| *x += alpha * z);
                 s.par_iter_mut()
                     .zip(r.par_iter())
                     .zip(v.par_iter())
+                    .with_min_len(VECTOR_TASK)
                     .for_each(|((s, r), v)| *s = r - alpha * v);
                 res = norm(s) / bnorm;
                 if res <= tol {
@@ -464,10 +470,12 @@ impl LinearSolver {
                 omega = if tt > 0.0 { dot(t, s) / tt } else { 0.0 };
                 x.par_iter_mut()
                     .zip(z.par_iter())
+                    .with_min_len(VECTOR_TASK)
                     .for_each(|(x, z)| *x += omega * z);
                 r.par_iter_mut()
                     .zip(s.par_iter())
                     .zip(t.par_iter())
+                    .with_min_len(VECTOR_TASK)
                     .for_each(|((r, s), t)| *r = s - omega * t);
                 res = norm(r) / bnorm;
                 if !res.is_finite() || omega == 0.0 {
@@ -607,6 +615,13 @@ fn true_residual(a: &Csr, b: &[f64], x: &[f64], tmp: &mut [f64]) -> f64 {
     num / norm(b)
 }
 
+/// The fewest elements of a vector operation (axpy, copy, scaling) given to one task. Such
+/// an operation costs about a nanosecond an element and a task about as much as a few
+/// thousand, so shorter vectors are done in place: at 1 570 unknowns (the a/20 dam break)
+/// the two-thread solve was slower than the one-thread one. Elementwise, so the result
+/// does not depend on it.
+const VECTOR_TASK: usize = 4096;
+
 /// A parallel sum whose result does not depend on the thread count or the scheduling: the
 /// range is cut into at most `PARTS` fixed blocks, each summed serially, and the partial
 /// sums are added in order. Runs are reproducible bit for bit (checkpoint/resume relies on it).
@@ -614,12 +629,14 @@ fn deterministic_sum(n: usize, block: impl Fn(usize, usize) -> f64 + Sync) -> f6
     const PARTS: usize = 64;
     let chunk = n.div_ceil(PARTS).max(4096);
     let mut partial = [0.0f64; PARTS];
-    partial.par_iter_mut().enumerate().for_each(|(k, p)| {
-        let lo = k * chunk;
-        if lo < n {
+    // only the blocks that hold elements become tasks: a short vector is summed in place
+    partial[..n.div_ceil(chunk)]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(k, p)| {
+            let lo = k * chunk;
             *p = block(lo, (lo + chunk).min(n));
-        }
-    });
+        });
     partial.iter().sum()
 }
 
