@@ -157,7 +157,13 @@ fn five_condition(
         return false; // none of (b)–(e) can hold
     }
     if mlen <= 1e-12 * kern.h * wsum {
-        return false; // perfectly centred: no direction to test
+        // No direction to test (b)–(e) along. Dense and centred is interior; sparse without a
+        // direction is a particle whose neighbours carry no weight: a fluid neighbour at the
+        // very edge of the support (measured: r = 0.99995 · 2h, W V = 7.8e-18) counts for (a)
+        // but not for the moment. Taken for interior, two such particles in the spray of the
+        // H/80 wide dam break got Rankine rows that, with the wall rows they touched, held a
+        // constant pressure in the matrix's null space: BiCGSTAB and LU both failed.
+        return a <= alpha0;
     }
     let nrm = [-m[0] / mlen, -m[1] / mlen];
     let tau = [-nrm[1], nrm[0]];
@@ -222,4 +228,67 @@ pub fn position_divergence(ps: &Particles, ws: &Workspace, cfg: &Config, i: usiz
         div -= ps.vol[j] * cfg.kernel.dw_over_r(r) * r * r;
     }
     if fluid { div } else { 0.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::{CentreTerm, Interpolation};
+    use crate::solver::ppe::tests::test_config;
+
+    /// Two fluid particles just inside each other's support, so each has a fluid neighbour
+    /// whose kernel weight is next to nothing, and nothing else: both are on the surface (the
+    /// splash of the H/80 wide dam break, where taking them for interior made the pressure
+    /// matrix singular). A resting lattice's centre stays interior.
+    #[test]
+    fn a_particle_whose_neighbours_carry_no_weight_is_on_the_surface() {
+        let dx = 0.0075;
+        let mut cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+        cfg.free_surface = crate::case::FreeSurfaceMethod::FiveCondition {
+            alpha: 0.9,
+            offcentre: 0.1,
+            sparse_count: 2,
+        };
+        let r = 0.99995 * cfg.kernel.support();
+        let mut ps = Particles {
+            dx,
+            ..Default::default()
+        };
+        ps.push(Kind::Fluid, [0.5, 0.5], dx * dx, [0.0; 2], 0);
+        ps.push(
+            Kind::Fluid,
+            [0.5 + 0.2 * r, 0.5 + (1.0f64 - 0.04).sqrt() * r],
+            dx * dx,
+            [0.0; 2],
+            1,
+        );
+        // and a resting 9 × 9 lattice far away
+        for j in 0..9 {
+            for i in 0..9 {
+                let id = ps.len() as u32;
+                ps.push(
+                    Kind::Fluid,
+                    [1.0 + i as f64 * dx, 1.0 + j as f64 * dx],
+                    dx * dx,
+                    [0.0; 2],
+                    id,
+                );
+            }
+        }
+        let centre = 2 + 4 * 9 + 4;
+        let mut ws = Workspace::default();
+        ws.grid.build(&ps.pos, cfg.search_radius);
+        ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
+        visibility(&ps, &mut ws, &cfg);
+        density_ratio(&ps, &mut ws, &cfg);
+        let w = cfg.kernel.w(r) * dx * dx;
+        assert!(w > 0.0 && w < 1e-12, "the neighbour's weight {w:e}");
+        identify(&mut ps, &mut ws, &cfg);
+        assert!(
+            ps.free_surface[0] && ps.free_surface[1],
+            "the pair: {:?}",
+            &ps.free_surface[..2]
+        );
+        assert!(!ps.free_surface[centre], "the lattice's centre");
+    }
 }

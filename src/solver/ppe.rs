@@ -577,4 +577,4 @@ fn wall_row_extrapolated(
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
