@@ -96,18 +96,7 @@ impl Gathered {
         }
         self.a.resize(n, 0.0);
         self.b.resize(n, 0.0);
-        let inv_h = 1.0 / kernel.h;
-        wendland_pass(
-            kernel,
-            x,
-            inv_h,
-            &self.x,
-            &self.y,
-            &self.vol,
-            &mut self.w,
-            &mut self.a,
-            &mut self.b,
-        );
+        wendland_pass(kernel, x, self);
         let mut inside = false;
         let mut sum = 0.0;
         let (mut m00, mut m01, mut m02, mut m11, mut m12, mut m22) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
@@ -142,25 +131,15 @@ impl Gathered {
     }
 }
 
-/// ω_s = W(|x_s − x|) V_s for every slot (Wendland C2, zero at and past q = 2), and the
-/// scaled offsets a_s, b_s. Branch-free: the same operations as [`Kernel::w`] inside the
-/// support, an exact zero outside it.
-#[allow(clippy::too_many_arguments)]
+/// ω_s = W(|x_s − x|) V_s for every slot of `g` into `g.w` (Wendland C2, zero at and past
+/// q = 2), and the scaled offsets a_s, b_s. Branch-free: the same operations as
+/// [`Kernel::w`] inside the support, an exact zero outside it.
 #[inline(always)]
-fn wendland_pass_body(
-    kernel: &Kernel,
-    x: [f64; 2],
-    inv_h: f64,
-    px: &[f64],
-    py: &[f64],
-    vol: &[f64],
-    w: &mut [f64],
-    a: &mut [f64],
-    b: &mut [f64],
-) {
-    let (h, alpha) = (kernel.h, kernel.alpha());
-    let n = w.len();
-    let (px, py, vol, a, b) = (&px[..n], &py[..n], &vol[..n], &mut a[..n], &mut b[..n]);
+fn wendland_pass_body(kernel: &Kernel, x: [f64; 2], g: &mut Gathered) {
+    let (h, inv_h, alpha) = (kernel.h, 1.0 / kernel.h, kernel.alpha());
+    let n = g.w.len();
+    let (px, py, vol) = (&g.x[..n], &g.y[..n], &g.vol[..n]);
+    let (w, a, b) = (&mut g.w[..n], &mut g.a[..n], &mut g.b[..n]);
     for s in 0..n {
         let (dx, dy) = (px[s] - x[0], py[s] - x[1]);
         let q = (dx * dx + dy * dy).sqrt() / h;
@@ -172,45 +151,23 @@ fn wendland_pass_body(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn wendland_pass(
-    kernel: &Kernel,
-    x: [f64; 2],
-    inv_h: f64,
-    px: &[f64],
-    py: &[f64],
-    vol: &[f64],
-    w: &mut [f64],
-    a: &mut [f64],
-    b: &mut [f64],
-) {
+fn wendland_pass(kernel: &Kernel, x: [f64; 2], g: &mut Gathered) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above). AVX2 changes the width of the
             // vector operations, not their results (no fused multiply-add is enabled).
-            unsafe { wendland_pass_avx2(kernel, x, inv_h, px, py, vol, w, a, b) };
+            unsafe { wendland_pass_avx2(kernel, x, g) };
             return;
         }
     }
-    wendland_pass_body(kernel, x, inv_h, px, py, vol, w, a, b);
+    wendland_pass_body(kernel, x, g);
 }
 
 #[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx2")]
-unsafe fn wendland_pass_avx2(
-    kernel: &Kernel,
-    x: [f64; 2],
-    inv_h: f64,
-    px: &[f64],
-    py: &[f64],
-    vol: &[f64],
-    w: &mut [f64],
-    a: &mut [f64],
-    b: &mut [f64],
-) {
-    wendland_pass_body(kernel, x, inv_h, px, py, vol, w, a, b);
+unsafe fn wendland_pass_avx2(kernel: &Kernel, x: [f64; 2], g: &mut Gathered) {
+    wendland_pass_body(kernel, x, g);
 }
 
 #[inline(always)]
@@ -332,26 +289,38 @@ mod tests {
     use super::*;
     use crate::case::KernelKind;
 
+    /// Knuth's MMIX linear congruential generator: uniform in [−0.5, 0.5).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    /// An n × n square lattice of spacing dx, each point moved by up to ±jitter/2 · dx.
+    fn jittered_lattice(rng: &mut Lcg, n: usize, dx: f64, jitter: f64) -> Vec<[f64; 2]> {
+        let mut pos = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                pos.push([
+                    i as f64 * dx + jitter * dx * rng.next(),
+                    j as f64 * dx + jitter * dx * rng.next(),
+                ]);
+            }
+        }
+        pos
+    }
+
     #[test]
     fn mls_reproduces_linear_fields_on_jittered_particles() {
         let dx = 0.01;
         let k = Kernel::new(KernelKind::WendlandC2, 1.3 * dx);
-        let mut s = 3u64;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let mut pos = Vec::new();
-        for i in 0..10 {
-            for j in 0..10 {
-                pos.push([
-                    i as f64 * dx + 0.4 * dx * rnd(),
-                    j as f64 * dx + 0.4 * dx * rnd(),
-                ]);
-            }
-        }
+        let pos = jittered_lattice(&mut Lcg(3), 10, dx, 0.4);
         let vol = vec![dx * dx; pos.len()];
         let cand: Vec<u32> = (0..pos.len() as u32).collect();
         let f = |p: [f64; 2]| 3.0 + 2.0 * p[0] - 5.0 * p[1];
@@ -388,22 +357,9 @@ mod tests {
     #[test]
     fn dense_weights_are_the_sparse_weights_to_the_bit() {
         let dx = 0.01;
-        let mut s = 7u64;
-        let mut rnd = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let mut cloud = Vec::new();
-        for i in 0..8 {
-            for j in 0..8 {
-                cloud.push([
-                    i as f64 * dx + 0.3 * dx * rnd(),
-                    j as f64 * dx + 0.3 * dx * rnd(),
-                ]);
-            }
-        }
+        let mut rng = Lcg(7);
+        let cloud = jittered_lattice(&mut rng, 8, dx, 0.3);
+        let mut rnd = move || rng.next();
         let line: Vec<[f64; 2]> = (0..8).map(|i| [i as f64 * dx, 0.02]).collect();
         let mut checked = [0usize; 2];
         for pos in [&cloud, &line] {
