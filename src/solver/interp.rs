@@ -113,12 +113,7 @@ impl Gathered {
         if !inside {
             return false;
         }
-        let c00 = m11 * m22 - m12 * m12;
-        let c01 = m02 * m12 - m01 * m22;
-        let c02 = m01 * m12 - m02 * m11;
-        let det = m00 * c00 + m01 * c01 + m02 * c02;
-        if det > 1e-3 * m00 * m00 * m00 {
-            let (c0, c1, c2) = (c00 / det, c01 / det, c02 / det);
+        if let Some([c0, c1, c2]) = linear_fit([m00, m01, m02, m11, m12, m22]) {
             for ((w, &a), &b) in self.w.iter_mut().zip(&self.a).zip(&self.b) {
                 *w *= c0 + c1 * a + c2 * b;
             }
@@ -220,28 +215,33 @@ fn weights_by(
     if method == Interpolation::MlsQuadratic && quadratic(kernel, x, &pos, out) {
         return true;
     }
-    if method != Interpolation::Shepard {
-        // c = M⁻¹ e₀ by the cofactors of the symmetric 3×3 matrix.
-        let c00 = m11 * m22 - m12 * m12;
-        let c01 = m02 * m12 - m01 * m22;
-        let c02 = m01 * m12 - m02 * m11;
-        let det = m00 * c00 + m01 * c01 + m02 * c02;
-        // Conditioning guard: the moment matrix of a well-supported neighbourhood has
-        // det ≈ m00³ · O(0.1–0.3); below 1e-3·m00³ the linear fit is unreliable.
-        if det > 1e-3 * m00 * m00 * m00 {
-            let (c0, c1, c2) = (c00 / det, c01 / det, c02 / det);
-            for (slot, w) in out.iter_mut() {
-                let pj = pos(*slot as usize);
-                let (a, b) = ((pj[0] - x[0]) * inv_h, (pj[1] - x[1]) * inv_h);
-                *w *= c0 + c1 * a + c2 * b;
-            }
-            return true;
+    if method != Interpolation::Shepard
+        && let Some([c0, c1, c2]) = linear_fit([m00, m01, m02, m11, m12, m22])
+    {
+        for (slot, w) in out.iter_mut() {
+            let pj = pos(*slot as usize);
+            let (a, b) = ((pj[0] - x[0]) * inv_h, (pj[1] - x[1]) * inv_h);
+            *w *= c0 + c1 * a + c2 * b;
         }
+        return true;
     }
     for (_, w) in out.iter_mut() {
         *w /= sum;
     }
     true
+}
+
+/// c = M⁻¹ e₀ for the symmetric 3×3 moment matrix M = [m00 m01 m02; · m11 m12; · · m22] of
+/// the linear MLS, by its cofactors; None when M is near singular. Conditioning guard: the
+/// moment matrix of a well-supported neighbourhood has det ≈ m00³ · O(0.1–0.3); below
+/// 1e-3·m00³ the linear fit is unreliable.
+#[inline(always)]
+fn linear_fit([m00, m01, m02, m11, m12, m22]: [f64; 6]) -> Option<[f64; 3]> {
+    let c00 = m11 * m22 - m12 * m12;
+    let c01 = m02 * m12 - m01 * m22;
+    let c02 = m01 * m12 - m02 * m11;
+    let det = m00 * c00 + m01 * c01 + m02 * c02;
+    (det > 1e-3 * m00 * m00 * m00).then(|| [c00 / det, c01 / det, c02 / det])
 }
 
 /// Quadratic-basis MLS: P = [1, a, b, a², ab, b²] with (a, b) = (x_j − x)/h; φ_j = ω_j (M⁻¹e₀)·P_j.
