@@ -140,6 +140,12 @@ impl Simulation {
     pub fn fallback_solves(&self) -> u64 {
         self.ws.fallback_solves
     }
+    /// Fluid particles put on the free surface after a failed solve, as a detached blob the
+    /// free-surface test missed (`solver::ppe::anchor_floating_clusters`), since this
+    /// simulation was made.
+    pub fn floating_particles_anchored(&self) -> u64 {
+        self.ws.floating_particles_anchored
+    }
 
     /// Replaces the piston's motion source from now on (an external command stream: a ROS 2
     /// topic, an FMU input). The piston is where the new source puts it at the next step.

@@ -257,6 +257,7 @@ impl RunRecorder {
                 max_iterations: s.iterations_max,
                 max_residual: s.residual_max,
                 fallback_solves: sim.fallback_solves(),
+                floating_particles_anchored: sim.floating_particles_anchored(),
             },
             dt_min: s.dt_min,
             dt_max: s.dt_max,
@@ -333,6 +334,9 @@ pub struct SolverSummary {
     pub max_iterations: usize,
     pub max_residual: f64,
     pub fallback_solves: u64,
+    /// Fluid particles put on the free surface after a failed solve (a detached blob the
+    /// free-surface test missed, which left the pressure matrix singular).
+    pub floating_particles_anchored: u64,
 }
 
 #[derive(Debug, Clone, Serialize)]

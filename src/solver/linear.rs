@@ -90,6 +90,58 @@ impl Csr {
         let (c, v) = self.row(i);
         c.binary_search(&(i as u32)).map(|k| v[k]).unwrap_or(0.0)
     }
+
+    /// The components of A's pattern (i and j joined where a_ij ≠ 0 or a_ji ≠ 0) in which no
+    /// row is an anchor, each as its rows in increasing order, ordered by their first row. A
+    /// row is an anchor when its entries do not sum to zero (|Σ_j a_ij| > 1e-9 Σ_j |a_ij|), as
+    /// a Dirichlet row's do not. On a component C without one, A·1_C = 0 (each row of C sums
+    /// to zero over its columns, all in C; no row outside C has a column in C), so A is
+    /// singular: the pressure equation's Rankine, wall and dummy rows all sum to zero, and a
+    /// cluster of them alone holds no pressure level of its own. Union–find with path
+    /// halving, O(nnz).
+    pub fn unanchored_components(&self) -> Vec<Vec<usize>> {
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                let up = parent[parent[i as usize] as usize];
+                parent[i as usize] = up;
+                i = up;
+            }
+            i
+        }
+        let mut parent: Vec<u32> = (0..self.n as u32).collect();
+        for i in 0..self.n {
+            for &j in self.row(i).0 {
+                let (a, b) = (root(&mut parent, i as u32), root(&mut parent, j));
+                if a != b {
+                    // the smaller index is the root, so a component's root is its first row
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+            }
+        }
+        let mut anchored = vec![false; self.n];
+        for i in 0..self.n {
+            let (_, v) = self.row(i);
+            let sum: f64 = v.iter().sum();
+            let size: f64 = v.iter().map(|a| a.abs()).sum();
+            if sum.abs() > 1e-9 * size {
+                anchored[root(&mut parent, i as u32) as usize] = true;
+            }
+        }
+        let mut components: Vec<Vec<usize>> = Vec::new();
+        let mut slot = vec![usize::MAX; self.n];
+        for i in 0..self.n {
+            let r = root(&mut parent, i as u32) as usize;
+            if anchored[r] {
+                continue;
+            }
+            if slot[r] == usize::MAX {
+                slot[r] = components.len();
+                components.push(Vec::new());
+            }
+            components[slot[r]].push(i);
+        }
+        components
+    }
 }
 
 /// What a solve achieved.
@@ -428,6 +480,7 @@ impl LinearSolver {
             }
             r0.copy_from_slice(r);
             let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
+            let mut restarts = 0;
             for it in 1..=max_it {
                 let rho_new = dot(r0, r);
                 if rho_new == 0.0 || !rho_new.is_finite() {
@@ -459,10 +512,29 @@ impl LinearSolver {
                     .for_each(|((s, r), v)| *s = r - alpha * v);
                 res = norm(s) / bnorm;
                 if res <= tol {
-                    return Ok(SolveStats {
-                        iterations: it,
-                        residual: true_residual(a, b, x, t),
-                    });
+                    match verified(a, b, x, t, r, tol, &mut restarts) {
+                        Verdict::Converged(true_res) => {
+                            return Ok(SolveStats {
+                                iterations: it,
+                                residual: true_res,
+                            });
+                        }
+                        Verdict::Restart(true_res) => {
+                            res = true_res;
+                            r0.copy_from_slice(r);
+                            (rho, alpha, omega) = (1.0, 1.0, 1.0);
+                            p.iter_mut().for_each(|e| *e = 0.0);
+                            v.iter_mut().for_each(|e| *e = 0.0);
+                            continue;
+                        }
+                        Verdict::Stalled(true_res) => {
+                            return Err(SolveError {
+                                method: "BiCGSTAB",
+                                iterations: it,
+                                residual: true_res,
+                            });
+                        }
+                    }
                 }
                 self.precondition(pc, a, s, z);
                 a.mul(z, t);
@@ -486,10 +558,28 @@ impl LinearSolver {
                     });
                 }
                 if res <= tol {
-                    return Ok(SolveStats {
-                        iterations: it,
-                        residual: true_residual(a, b, x, t),
-                    });
+                    match verified(a, b, x, t, r, tol, &mut restarts) {
+                        Verdict::Converged(true_res) => {
+                            return Ok(SolveStats {
+                                iterations: it,
+                                residual: true_res,
+                            });
+                        }
+                        Verdict::Restart(true_res) => {
+                            res = true_res;
+                            r0.copy_from_slice(r);
+                            (rho, alpha, omega) = (1.0, 1.0, 1.0);
+                            p.iter_mut().for_each(|e| *e = 0.0);
+                            v.iter_mut().for_each(|e| *e = 0.0);
+                        }
+                        Verdict::Stalled(true_res) => {
+                            return Err(SolveError {
+                                method: "BiCGSTAB",
+                                iterations: it,
+                                residual: true_res,
+                            });
+                        }
+                    }
                 }
             }
             Err(SolveError {
@@ -602,6 +692,50 @@ fn factor_rows(
     }
 }
 
+/// What the true residual says when BiCGSTAB's recursive residual has met the tolerance.
+enum Verdict {
+    /// ‖b − Ax‖/‖b‖ ≤ tol: done.
+    Converged(f64),
+    /// The recursive residual has drifted from the true one (as it does on a singular or
+    /// nearly singular system): start again from the true residual, now in `r`.
+    Restart(f64),
+    /// Drifted again after [`MAX_RESTARTS`] restarts: the system cannot be solved to tol.
+    Stalled(f64),
+}
+
+/// Restarts from the true residual that one solve may make before it gives up.
+const MAX_RESTARTS: usize = 2;
+
+/// Checks the true residual of `x` once the recursive one has met `tol`. The recursively
+/// updated residual may drift from b − Ax (Sleijpen & van der Vorst 1996, "Reliable updated
+/// residuals in hybrid Bi-CG methods"); accepting it returned, on a singular system (the
+/// closed box of `ppe::tests`), a pressure field whose true residual was 3.3e-2. A drifted
+/// solve restarts from the true residual (residual replacement), left in `r`; `tmp` is
+/// scratch.
+fn verified(
+    a: &Csr,
+    b: &[f64],
+    x: &[f64],
+    tmp: &mut [f64],
+    r: &mut [f64],
+    tol: f64,
+    restarts: &mut usize,
+) -> Verdict {
+    let true_res = true_residual(a, b, x, tmp);
+    if true_res <= tol {
+        return Verdict::Converged(true_res);
+    }
+    if *restarts == MAX_RESTARTS || !true_res.is_finite() {
+        return Verdict::Stalled(true_res);
+    }
+    *restarts += 1;
+    // true_residual leaves A x in tmp
+    for ((r, b), ax) in r.iter_mut().zip(b).zip(tmp.iter()) {
+        *r = b - ax;
+    }
+    Verdict::Restart(true_res)
+}
+
 fn true_residual(a: &Csr, b: &[f64], x: &[f64], tmp: &mut [f64]) -> f64 {
     a.mul(x, tmp);
     let num = deterministic_sum(b.len(), |lo, hi| {
@@ -694,6 +828,41 @@ fn lu_solve(a: &Csr, b: &[f64], x: &mut [f64]) -> Result<SolveStats, SolveError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Three blocks: a 1D Laplacian chain held by a Dirichlet row at its start; a cycle of
+    /// differences p_k − p_{k+1}, whose rows all sum to zero (a constant solves it); and a
+    /// lone row of weight zero. The last two are unanchored; the first is not.
+    #[test]
+    fn unanchored_components_are_those_without_a_row_that_does_not_sum_to_zero() {
+        let mut a = Csr::default();
+        a.clear(9);
+        // rows 0..4: p0 = 0, then −p_{k−1} + 2p_k − p_{k+1} = 0, the last one-sided
+        a.push_row(&mut [(0, 1.0)]);
+        a.push_row(&mut [(0, -1.0), (1, 2.0), (2, -1.0)]);
+        a.push_row(&mut [(1, -1.0), (2, 2.0), (3, -1.0)]);
+        a.push_row(&mut [(2, -1.0), (3, 1.0)]);
+        // rows 4..8: p_k − p_{k+1} = b_k, the last p_7 − p_4
+        a.push_row(&mut [(4, 1.0), (5, -1.0)]);
+        a.push_row(&mut [(5, 1.0), (6, -1.0)]);
+        a.push_row(&mut [(6, 1.0), (7, -1.0)]);
+        a.push_row(&mut [(7, 1.0), (4, -1.0)]);
+        // row 8: 0 · p_8 (a row that sums to zero by being empty of weight)
+        a.push_row(&mut [(8, 0.0)]);
+        assert_eq!(a.unanchored_components(), vec![vec![4, 5, 6, 7], vec![8]]);
+        // anchoring one row of the cycle (p_5 fixed) leaves only the lone row
+        let mut b = Csr::default();
+        b.clear(9);
+        for i in 0..9 {
+            let (c, v) = a.row(i);
+            let mut row: Vec<(u32, f64)> = if i == 5 {
+                vec![(5, 1.0)]
+            } else {
+                c.iter().copied().zip(v.iter().copied()).collect()
+            };
+            b.push_row(&mut row);
+        }
+        assert_eq!(b.unanchored_components(), vec![vec![8]]);
+    }
 
     /// A nonsymmetric, diagonally dominant 2D convection–diffusion matrix.
     fn test_matrix(m: usize) -> Csr {

@@ -145,6 +145,10 @@ pub struct Workspace {
     pub solve: SolveStats,
     /// Solves the iterative method failed and the direct fallback completed.
     pub fallback_solves: u64,
+    /// Fluid particles put on the free surface after a failed solve, one for each cluster of
+    /// the pressure matrix that no free-surface row reached
+    /// ([`ppe::anchor_floating_clusters`]), since the simulation was made (not checkpointed).
+    pub floating_particles_anchored: u64,
     /// Position of the piston face after the step, m (with a wave maker).
     pub piston_face: Option<f64>,
     /// Acceleration of the tank in this step, m/s² (zero unless the tank moves,

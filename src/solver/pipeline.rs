@@ -139,6 +139,44 @@ struct EnergyLedger {
 /// The piston's motion source, replaceable while the run goes (a ROS 2 topic, an FMU input).
 pub type PistonSlot = Arc<RwLock<Arc<dyn PistonMotion>>>;
 
+/// Solves the assembled pressure system into `ws.solution`, warm-started from `ps.p`. When
+/// the iterative method fails, each cluster of the matrix that no free-surface row reaches
+/// (water the free-surface test left detached from any surface, which makes the matrix
+/// singular) gets its highest particle put on the surface, and the system is re-assembled and
+/// solved again; what still fails goes to the direct
+/// solver, and the step fails only when that does too.
+pub(crate) fn solve_pressure(
+    solver: &mut LinearSolver,
+    ps: &mut Particles,
+    ws: &mut Workspace,
+    cfg: &Config,
+    clock: &Clock,
+) -> Result<crate::solver::linear::SolveStats, StageFailure> {
+    let iterative = |solver: &mut LinearSolver, ps: &Particles, ws: &mut Workspace| {
+        ws.solution.clear();
+        ws.solution.extend_from_slice(&ps.p);
+        solver.solve(&ws.matrix, &ws.rhs, &mut ws.solution)
+    };
+    let first = match iterative(solver, ps, ws) {
+        Ok(s) => return Ok(s),
+        Err(e) => e,
+    };
+    let flagged = ppe::anchor_floating_clusters(ps, ws, cfg);
+    if flagged > 0 {
+        ws.floating_particles_anchored += flagged as u64;
+        ppe::assemble(ps, ws, cfg, clock);
+        if let Ok(s) = iterative(solver, ps, ws) {
+            return Ok(s);
+        }
+    }
+    ws.solution.clear();
+    ws.solution.extend_from_slice(&ps.p);
+    let s = LinearSolver::solve_direct(&ws.matrix, &ws.rhs, &mut ws.solution)
+        .map_err(|e| StageFailure::Solve(first, e))?;
+    ws.fallback_solves += 1;
+    Ok(s)
+}
+
 fn piston_state(slot: &PistonSlot, t: f64) -> crate::wavemaker::PistonState {
     slot.read().unwrap_or_else(|e| e.into_inner()).state(t)
 }
@@ -245,27 +283,11 @@ impl Pipeline {
         let axis = usize::from(tank.y[1] - tank.y[0] > tank.x[1] - tank.x[0]);
         stages.push(stage(
             format!("pressure solve ({})", solver.name()),
-            move |ps, ws, _, _| {
+            move |ps, ws, cfg, clock| {
                 if solver.is_blocked() {
                     solver.set_row_keys(ps.pos.iter().map(|p| p[axis]));
                 }
-                ws.solution.clear();
-                ws.solution.extend_from_slice(&ps.p);
-                let Workspace {
-                    matrix,
-                    rhs,
-                    solution,
-                    ..
-                } = ws;
-                ws.solve = match solver.solve(matrix, rhs, solution) {
-                    Ok(s) => s,
-                    Err(first) => {
-                        let s = LinearSolver::solve_direct(matrix, rhs, solution)
-                            .map_err(|e| StageFailure::Solve(first, e))?;
-                        ws.fallback_solves += 1;
-                        s
-                    }
-                };
+                ws.solve = solve_pressure(&mut solver, ps, ws, cfg, clock)?;
                 ps.p.copy_from_slice(&ws.solution);
                 Ok(())
             },

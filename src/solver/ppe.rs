@@ -210,6 +210,32 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
     ws.rhs = rhs;
 }
 
+/// Anchors each unanchored component of the assembled matrix
+/// ([`super::linear::Csr::unanchored_components`]): a cluster of Rankine, wall and dummy
+/// rows, all summing to zero, that no free-surface row reaches, so that its pressure level is
+/// undetermined and the matrix singular. Such a cluster is water joined to no free surface in
+/// the matrix: a detached blob that the free-surface test missed (the H/80 wide dam break's
+/// spray pair was one), or a tank with no free surface at all. Its highest fluid particle
+/// (along −g, in the frame of the step) is put on the free surface, p = 0, which fixes the
+/// level and leaves the rest of the cluster's equations as they were. Returns how many
+/// particles it flagged; the caller re-assembles when that is not zero. O(nnz), so it is run
+/// after a failed solve, not every step.
+pub fn anchor_floating_clusters(ps: &mut Particles, ws: &Workspace, cfg: &Config) -> usize {
+    let g = ws.gravity(cfg);
+    let mut flagged = 0;
+    for cluster in ws.matrix.unanchored_components() {
+        let top = cluster
+            .into_iter()
+            .filter(|&i| ps.kind[i] == Kind::Fluid && !ps.free_surface[i])
+            .min_by(|&a, &b| dot(g, ps.pos[a]).total_cmp(&dot(g, ps.pos[b])));
+        if let Some(i) = top {
+            ps.free_surface[i] = true;
+            flagged += 1;
+        }
+    }
+    flagged
+}
+
 /// The row of a free-surface particle with p = 0 imposed half a spacing beyond it along the
 /// outward normal rather than at its centre: p_i + (Δx/2) n·∇p_i = 0, linear extrapolation
 /// to the surface of the water the particle stands for (a particle on a lattice fills the

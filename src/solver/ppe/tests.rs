@@ -190,3 +190,92 @@ fn interior_rows_sum_to_zero() {
         assert!(row.len() > 20, "row has {} entries", row.len());
     }
 }
+
+/// A closed box filled with water, so that no particle is on the free surface: every row of
+/// the pressure matrix (Rankine, Neumann wall, dummy) sums to zero and the matrix is singular,
+/// and a u* that diverges from the box's centre makes its equations inconsistent as well, so
+/// the iterative solve fails. This is what a detached blob that the free-surface test missed
+/// looks like to the matrix (the H/80 wide dam break's spray pair against its wall was one).
+/// The pressure solve then puts the box's highest particle on the surface, re-assembles and
+/// solves, without the direct fallback.
+#[test]
+fn a_cluster_that_no_surface_row_reaches_is_anchored_at_its_top_and_solved() {
+    use crate::case::{LinearSolverChoice, Preconditioner};
+    use crate::solver::linear::LinearSolver;
+    let dx = 0.01;
+    let n = 8;
+    let side = n as f64 * dx;
+    let cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+    let mut ps = Particles {
+        dx,
+        ..Default::default()
+    };
+    for j in 0..n {
+        for i in 0..n {
+            let id = ps.len() as u32;
+            let p = [(i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx];
+            ps.push(Kind::Fluid, p, dx * dx, [0.0; 2], id);
+        }
+    }
+    let fluid = ps.len();
+    // each side: wall particles on the surface, two dummies behind each (corners left empty)
+    for (origin, along, normal) in [
+        ([0.0, 0.0], [1.0, 0.0], [0.0, -1.0]),
+        ([0.0, side], [1.0, 0.0], [0.0, 1.0]),
+        ([0.0, 0.0], [0.0, 1.0], [-1.0, 0.0]),
+        ([side, 0.0], [0.0, 1.0], [1.0, 0.0]),
+    ] {
+        for k in 0..n {
+            let t = (k as f64 + 0.5) * dx;
+            let at = |depth: f64| {
+                [
+                    origin[0] + t * along[0] + depth * normal[0],
+                    origin[1] + t * along[1] + depth * normal[1],
+                ]
+            };
+            let w = ps.len() as u32;
+            ps.push(Kind::Wall, at(0.0), dx * dx, normal, w);
+            for layer in 1..=2 {
+                ps.push(Kind::Dummy, at(layer as f64 * dx), dx * dx, normal, w);
+            }
+        }
+    }
+    let mut ws = setup(&ps, &cfg);
+    for i in 0..fluid {
+        ws.v_star[i] = [ps.pos[i][0] - 0.5 * side, ps.pos[i][1] - 0.5 * side];
+    }
+    let clock = Clock {
+        t: 0.0,
+        dt: 1e-3,
+        step: 1,
+    };
+    ws.v_old = vec![[0.0; 2]; ps.len()];
+    wall_values(&ps, &mut ws, &cfg, &clock);
+    assemble(&ps, &mut ws, &cfg, &clock);
+    let everything: Vec<usize> = (0..ps.len()).collect();
+    assert_eq!(ws.matrix.unanchored_components(), vec![everything]);
+    let mut solver = LinearSolver::new(LinearSolverChoice::Bicgstab {
+        preconditioner: Preconditioner::Ilu0,
+        tolerance: 1e-8,
+        max_iterations: 200,
+    });
+    let mut x = vec![0.0; ps.len()];
+    let bare = solver.solve(&ws.matrix, &ws.rhs, &mut x);
+    assert!(bare.is_err(), "the singular system solved: {bare:?}");
+
+    let s = crate::solver::pipeline::solve_pressure(&mut solver, &mut ps, &mut ws, &cfg, &clock)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(s.residual <= 1e-8, "{s:?}");
+    assert_eq!(ws.floating_particles_anchored, 1);
+    assert_eq!(ws.fallback_solves, 0, "the direct solver was needed");
+    let top: Vec<usize> = (0..fluid).filter(|&i| ps.free_surface[i]).collect();
+    assert_eq!(top.len(), 1);
+    assert!(
+        (ps.pos[top[0]][1] - (side - 0.5 * dx)).abs() < 1e-12,
+        "anchored at {:?}, not in the top row",
+        ps.pos[top[0]]
+    );
+    assert_eq!(ws.solution[top[0]], 0.0);
+    assert!(ws.solution.iter().all(|p| p.is_finite()));
+    assert!(ws.matrix.unanchored_components().is_empty());
+}
