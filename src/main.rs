@@ -472,6 +472,7 @@ fn drive(
     };
     let mut checkpoint_failed = false;
     let start_steps = sim.steps();
+    let start_time = sim.time();
     let mut mcap = match &record {
         Some((path, opts)) => match McapRecorder::create(path, sim.scene(), *opts) {
             Ok(m) => Some(m),
@@ -550,9 +551,12 @@ fn drive(
             }
             let frac = sim.time() / end;
             bar.set_position((frac * 1000.0) as u64);
-            let sps = (sim.steps() - start_steps) as f64 / start.elapsed().as_secs_f64();
+            let elapsed = start.elapsed().as_secs_f64();
+            let sps = (sim.steps() - start_steps) as f64 / elapsed;
+            // simulated seconds per wall second: ≥ 1 keeps up with a controller in the loop
+            let rt = (sim.time() - start_time) / elapsed;
             bar.set_message(format!(
-                "{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s",
+                "{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s, {rt:.2}× real time",
                 sim.time(),
                 r.step,
                 r.dt,
@@ -561,7 +565,7 @@ fn drive(
             if quiet && (frac * 10.0) as u32 > last_decile {
                 last_decile = (frac * 10.0) as u32;
                 eprintln!(
-                    "  t = {:.4} s ({:.0} %), step {}, {sps:.1} steps/s",
+                    "  t = {:.4} s ({:.0} %), step {}, {sps:.1} steps/s, {rt:.2}× real time",
                     sim.time(),
                     frac * 100.0,
                     r.step
@@ -639,11 +643,12 @@ fn drive(
     match rec.finish(&sim, wall, error) {
         Ok(s) => {
             eprintln!(
-                "{} steps to t = {:.4} s in {:.1} s ({:.0} particle-steps/s); solver iterations mean {:.1}, max {}",
+                "{} steps to t = {:.4} s in {:.1} s ({:.0} particle-steps/s, {:.2}× real time); solver iterations mean {:.1}, max {}",
                 s.steps,
                 s.simulated_time,
                 s.wall_time,
                 s.particle_steps_per_second,
+                (s.simulated_time - start_time) / s.wall_time.max(1e-9),
                 s.solver.mean_iterations,
                 s.solver.max_iterations
             );

@@ -75,15 +75,17 @@ impl Csr {
         (&self.col[r.clone()], &self.val[r])
     }
 
-    /// y = A x, in parallel over rows (one entry of `y` per row).
+    /// y = A x, in parallel over rows (one entry of `y` per row) from [`SERIAL_BELOW`] rows.
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
-        y.par_iter_mut()
-            .enumerate()
-            .with_min_len(512)
-            .for_each(|(i, yi)| {
-                let (c, v) = self.row(i);
-                *yi = c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum();
-            });
+        let row = |(i, yi): (usize, &mut f64)| {
+            let (c, v) = self.row(i);
+            *yi = c.iter().zip(v).map(|(&j, &a)| a * x[j as usize]).sum();
+        };
+        if self.n < SERIAL_BELOW {
+            y.iter_mut().enumerate().for_each(row);
+        } else {
+            y.par_iter_mut().enumerate().with_min_len(512).for_each(row);
+        }
     }
 
     pub fn diag(&self, i: usize) -> f64 {
@@ -383,7 +385,8 @@ impl LinearSolver {
         }
     }
 
-    /// z = (LU)⁻¹ r with the factor of [`Self::setup_ilu0`], block by block in parallel.
+    /// z = (LU)⁻¹ r with the factor of [`Self::setup_ilu0`], block by block (in parallel from
+    /// [`SERIAL_BELOW`] rows).
     fn ilu_solve(&mut self, blocks: usize, rhs: &[f64], z: &mut [f64]) {
         if blocks == 1 {
             self.ilu_solve_blocks(1, rhs, z);
@@ -433,8 +436,10 @@ impl LinearSolver {
         };
         if blocks == 1 {
             solve((0, z));
-        } else {
+        } else if m.n >= SERIAL_BELOW {
             z.par_chunks_mut(chunk).enumerate().for_each(solve);
+        } else {
+            z.chunks_mut(chunk).enumerate().for_each(solve);
         }
     }
 
@@ -628,10 +633,15 @@ impl Blocks<'_> {
         let split = self.row_ptr[self.start(mid)] - self.row_ptr[self.start(b0)];
         let (va, vb) = val.split_at_mut(split);
         let (sa, sb) = slots.split_at_mut(mid - b0);
-        rayon::join(
-            || self.factor(b0, mid, va, sa),
-            || self.factor(mid, b1, vb, sb),
-        );
+        if self.n >= SERIAL_BELOW {
+            rayon::join(
+                || self.factor(b0, mid, va, sa),
+                || self.factor(mid, b1, vb, sb),
+            );
+        } else {
+            self.factor(b0, mid, va, sa);
+            self.factor(mid, b1, vb, sb);
+        }
     }
 }
 
@@ -755,6 +765,15 @@ fn true_residual(a: &Csr, b: &[f64], x: &[f64], tmp: &mut [f64]) -> f64 {
 /// the two-thread solve was slower than the one-thread one. Elementwise, so the result
 /// does not depend on it.
 const VECTOR_TASK: usize = 4096;
+
+/// Systems with fewer rows than this are solved on the calling thread alone: their
+/// matrix–vector products and block ILU(0) sweeps (20–60 µs each at 1 500–4 000 rows) were
+/// slower split across two threads than done in place, the other thread's wake-up and the
+/// hand-over costing more than the half they saved (measured on the dam breaks, 2 threads:
+/// the solve 1.3–1.6× faster in place at 1 570–3 890 rows; at 6 290 rows, the 90° slope
+/// at d/10, the split is 10 % faster and kept). The same blocks in the same order, so the
+/// result is the same to the bit either way.
+const SERIAL_BELOW: usize = 5000;
 
 /// A parallel sum whose result does not depend on the thread count or the scheduling: the
 /// range is cut into at most `PARTS` fixed blocks, each summed serially, and the partial
