@@ -554,9 +554,9 @@ fn drive(
             let elapsed = start.elapsed().as_secs_f64();
             let sps = (sim.steps() - start_steps) as f64 / elapsed;
             // simulated seconds per wall second: ≥ 1 keeps up with a controller in the loop
-            let rt = (sim.time() - start_time) / elapsed;
+            let rt = real_time((sim.time() - start_time) / elapsed);
             bar.set_message(format!(
-                "{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s, {rt:.2}× real time",
+                "{:.4} s, step {}, dt = {:.2e} s, {} it, {sps:.1} steps/s, {rt}× real time",
                 sim.time(),
                 r.step,
                 r.dt,
@@ -565,7 +565,7 @@ fn drive(
             if quiet && (frac * 10.0) as u32 > last_decile {
                 last_decile = (frac * 10.0) as u32;
                 eprintln!(
-                    "  t = {:.4} s ({:.0} %), step {}, {sps:.1} steps/s, {rt:.2}× real time",
+                    "  t = {:.4} s ({:.0} %), step {}, {sps:.1} steps/s, {rt}× real time",
                     sim.time(),
                     frac * 100.0,
                     r.step
@@ -643,12 +643,12 @@ fn drive(
     match rec.finish(&sim, wall, error) {
         Ok(s) => {
             eprintln!(
-                "{} steps to t = {:.4} s in {:.1} s ({:.0} particle-steps/s, {:.2}× real time); solver iterations mean {:.1}, max {}",
+                "{} steps to t = {:.4} s in {:.1} s ({:.0} particle-steps/s, {}× real time); solver iterations mean {:.1}, max {}",
                 s.steps,
                 s.simulated_time,
                 s.wall_time,
                 s.particle_steps_per_second,
-                (s.simulated_time - start_time) / s.wall_time.max(1e-9),
+                real_time((s.simulated_time - start_time) / s.wall_time.max(1e-9)),
                 s.solver.mean_iterations,
                 s.solver.max_iterations
             );
@@ -727,5 +727,15 @@ fn fmu(
             eprintln!("error: {e}");
             ExitCode::from(1)
         }
+    }
+}
+
+/// A real-time factor (simulated seconds per wall second) for the progress line: two
+/// decimals from 0.1 up, two significant digits below.
+fn real_time(x: f64) -> String {
+    if x >= 0.1 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.1e}")
     }
 }
