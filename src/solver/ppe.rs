@@ -247,8 +247,8 @@ pub fn anchor_floating_clusters(ps: &mut Particles, ws: &Workspace, cfg: &Config
 /// normal, tilts at a wall (the wall's own particles stand above the water) and that tilt
 /// set the resting tank's top corners moving. Where the last step's gradient is below 1 % of
 /// ρg — the first step, when p = 0 everywhere, or falling water, where p ≈ 0 anyway — the
-/// normal of water at rest, −g/|g|, stands in (without gravity, the kernel-sum normal
-/// −Σ_j V_j ∇_iW_ij/|…|). With p = 0 at the centre there instead, the first step solved
+/// normal of water at rest, −g/|g|, stands in, with g less the tank's acceleration in a
+/// swaying tank's frame (without gravity, the kernel-sum normal −Σ_j V_j ∇_iW_ij/|…|). With p = 0 at the centre there instead, the first step solved
 /// another problem than the second and the whole field jumped by ρgΔx/2 between them; with
 /// the kernel-sum normal, the first step kicked the resting tank's top corners (measured:
 /// 1.5 mm/s after 20 s). False — and the caller imposes p_i = 0 — where B_i is near singular (a
@@ -294,12 +294,14 @@ fn surface_row(
         (-b10 * g[0] + b00 * g[1]) / det,
     ];
     let gn = norm(gp);
-    let g0 = norm(cfg.gravity);
+    // the gravity the water feels: minus the tank's acceleration in a swaying tank's frame
+    let ge = ws.gravity(cfg);
+    let g0 = norm(ge);
     let n = if gn >= 0.01 * cfg.rho0 * g0 {
         [-gp[0] / gn, -gp[1] / gn]
     } else if g0 > 0.0 {
         // no pressure yet (the first step) or falling water: the surface of water at rest
-        [-cfg.gravity[0] / g0, -cfg.gravity[1] / g0]
+        [-ge[0] / g0, -ge[1] / g0]
     } else {
         let sn = norm(sg);
         if sn == 0.0 {

@@ -279,3 +279,43 @@ fn a_cluster_that_no_surface_row_reaches_is_anchored_at_its_top_and_solved() {
     assert!(ws.solution.iter().all(|p| p.is_finite()));
     assert!(ws.matrix.unanchored_components().is_empty());
 }
+
+/// The surface row p_i + (Δx/2) n·∇p_i = 0 takes, where there is no pressure gradient yet (the
+/// first step), the normal of water at rest under the gravity the water feels: in a swaying
+/// tank's frame g − a, not g. The row is exact for linear fields, so applied to p = x and
+/// p = y it gives the normal's components.
+#[test]
+fn the_surface_rows_fallback_normal_is_that_of_the_frames_gravity() {
+    let dx = 0.01;
+    let cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+    let ps = cloud(dx, 7);
+    let mut ws = setup(&ps, &cfg);
+    let accel = 9.81 * 20f64.to_radians().tan();
+    ws.frame_accel = [accel, 0.0];
+    // a particle of the top row, near the middle: its support is cut off above
+    let i = (0..ps.len())
+        .filter(|&i| (ps.pos[i][0] - 0.15).abs() < 0.02)
+        .max_by(|&a, &b| ps.pos[a][1].total_cmp(&ps.pos[b][1]))
+        .unwrap();
+    let scale = 1.0 / (dx * dx);
+    let mut row = Vec::new();
+    assert!(surface_row(&ps, &ws, &cfg, i, scale, &mut row));
+    let apply = |f: &dyn Fn([f64; 2]) -> f64| {
+        row.iter()
+            .map(|&(j, c)| c * f(ps.pos[j as usize]))
+            .sum::<f64>()
+            / scale
+    };
+    let delta = 0.5 * dx;
+    let n = [
+        (apply(&|p| p[0]) - ps.pos[i][0]) / delta,
+        (apply(&|p| p[1]) - ps.pos[i][1]) / delta,
+    ];
+    let ge = [-accel, -9.81];
+    let gl = norm(ge);
+    let expect = [-ge[0] / gl, -ge[1] / gl];
+    assert!(
+        norm(sub(n, expect)) < 1e-9,
+        "normal {n:?}, expected {expect:?} (20° from the vertical)"
+    );
+}
