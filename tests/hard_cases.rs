@@ -201,7 +201,7 @@ fn sloshing_near_resonance_stays_finite_and_contained() {
 }
 
 /// Known failure (README, "Hard cases"): particle shifting lifts the water's potential
-/// energy, by 25.8 J/m against 6.7 J/m of work in (the energy ledger; without shifting the
+/// energy, by 27.3 J/m against 6.5 J/m of work in (the energy ledger; without shifting the
 /// same tank gains 30× less, but the full-amplitude run then collapses), and the worst
 /// compression is 0.95-1.09 % from run to run (block ILU(0) / ILU(0) / reflecting clamp),
 /// at the 1 %.
