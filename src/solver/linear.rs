@@ -516,53 +516,33 @@ impl LinearSolver {
                     .with_min_len(VECTOR_TASK)
                     .for_each(|((s, r), v)| *s = r - alpha * v);
                 res = norm(s) / bnorm;
-                if res <= tol {
-                    match verified(a, b, x, t, r, tol, &mut restarts) {
-                        Verdict::Converged(true_res) => {
-                            return Ok(SolveStats {
-                                iterations: it,
-                                residual: true_res,
-                            });
-                        }
-                        Verdict::Restart(true_res) => {
-                            res = true_res;
-                            r0.copy_from_slice(r);
-                            (rho, alpha, omega) = (1.0, 1.0, 1.0);
-                            p.iter_mut().for_each(|e| *e = 0.0);
-                            v.iter_mut().for_each(|e| *e = 0.0);
-                            continue;
-                        }
-                        Verdict::Stalled(true_res) => {
-                            return Err(SolveError {
-                                method: "BiCGSTAB",
-                                iterations: it,
-                                residual: true_res,
-                            });
-                        }
+                // the half step may already have converged; else the stabilising half
+                let mut converged = res <= tol;
+                if !converged {
+                    self.precondition(pc, a, s, z);
+                    a.mul(z, t);
+                    let tt = dot(t, t);
+                    omega = if tt > 0.0 { dot(t, s) / tt } else { 0.0 };
+                    x.par_iter_mut()
+                        .zip(z.par_iter())
+                        .with_min_len(VECTOR_TASK)
+                        .for_each(|(x, z)| *x += omega * z);
+                    r.par_iter_mut()
+                        .zip(s.par_iter())
+                        .zip(t.par_iter())
+                        .with_min_len(VECTOR_TASK)
+                        .for_each(|((r, s), t)| *r = s - omega * t);
+                    res = norm(r) / bnorm;
+                    if !res.is_finite() || omega == 0.0 {
+                        return Err(SolveError {
+                            method: "BiCGSTAB",
+                            iterations: it,
+                            residual: res,
+                        });
                     }
+                    converged = res <= tol;
                 }
-                self.precondition(pc, a, s, z);
-                a.mul(z, t);
-                let tt = dot(t, t);
-                omega = if tt > 0.0 { dot(t, s) / tt } else { 0.0 };
-                x.par_iter_mut()
-                    .zip(z.par_iter())
-                    .with_min_len(VECTOR_TASK)
-                    .for_each(|(x, z)| *x += omega * z);
-                r.par_iter_mut()
-                    .zip(s.par_iter())
-                    .zip(t.par_iter())
-                    .with_min_len(VECTOR_TASK)
-                    .for_each(|((r, s), t)| *r = s - omega * t);
-                res = norm(r) / bnorm;
-                if !res.is_finite() || omega == 0.0 {
-                    return Err(SolveError {
-                        method: "BiCGSTAB",
-                        iterations: it,
-                        residual: res,
-                    });
-                }
-                if res <= tol {
+                if converged {
                     match verified(a, b, x, t, r, tol, &mut restarts) {
                         Verdict::Converged(true_res) => {
                             return Ok(SolveStats {
