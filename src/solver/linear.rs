@@ -554,8 +554,8 @@ impl LinearSolver {
                             res = true_res;
                             r0.copy_from_slice(r);
                             (rho, alpha, omega) = (1.0, 1.0, 1.0);
-                            p.iter_mut().for_each(|e| *e = 0.0);
-                            v.iter_mut().for_each(|e| *e = 0.0);
+                            p.fill(0.0);
+                            v.fill(0.0);
                         }
                         Verdict::Stalled(true_res) => {
                             return Err(SolveError {

@@ -143,8 +143,8 @@ pub type PistonSlot = Arc<RwLock<Arc<dyn PistonMotion>>>;
 /// the iterative method fails, each cluster of the matrix that no free-surface row reaches
 /// (water the free-surface test left detached from any surface, which makes the matrix
 /// singular) gets its highest particle put on the surface, and the system is re-assembled and
-/// solved again; what still fails goes to the direct
-/// solver, and the step fails only when that does too.
+/// solved again; what still fails goes to the direct solver, and the step fails only when
+/// that does too.
 pub(crate) fn solve_pressure(
     solver: &mut LinearSolver,
     ps: &mut Particles,
@@ -152,9 +152,13 @@ pub(crate) fn solve_pressure(
     cfg: &Config,
     clock: &Clock,
 ) -> Result<crate::solver::linear::SolveStats, StageFailure> {
-    let iterative = |solver: &mut LinearSolver, ps: &Particles, ws: &mut Workspace| {
+    // every attempt starts from the last step's pressure
+    fn warm_start(ps: &Particles, ws: &mut Workspace) {
         ws.solution.clear();
         ws.solution.extend_from_slice(&ps.p);
+    }
+    let iterative = |solver: &mut LinearSolver, ps: &Particles, ws: &mut Workspace| {
+        warm_start(ps, ws);
         solver.solve(&ws.matrix, &ws.rhs, &mut ws.solution)
     };
     let first = match iterative(solver, ps, ws) {
@@ -169,8 +173,7 @@ pub(crate) fn solve_pressure(
             return Ok(s);
         }
     }
-    ws.solution.clear();
-    ws.solution.extend_from_slice(&ps.p);
+    warm_start(ps, ws);
     let s = LinearSolver::solve_direct(&ws.matrix, &ws.rhs, &mut ws.solution)
         .map_err(|e| StageFailure::Solve(first, e))?;
     ws.fallback_solves += 1;
