@@ -531,10 +531,35 @@ def cmd_gamma(args):
     write_result("gamma_cfl.md", lines)
 
 
+# each command's flags and how many values each takes
+FLAGS = {"run": {"--only": 1, "--budget": 1, "--queue": 1}, "report": {}, "tolerance": {},
+         "gamma": {"--big": 0, "--report": 0}}
+
+
+def check_args(cmd, args):
+    """Refuses what `cmd` does not take, before anything runs (a misspelt flag must not start
+    an hour of runs with the defaults)."""
+    flags = FLAGS[cmd]
+    k = 0
+    while k < len(args):
+        a = args[k]
+        if a not in flags:
+            allowed = ", ".join(flags) if flags else "no flags"
+            sys.exit(f"ladder.py {cmd}: unknown argument {a!r}; {cmd} takes {allowed} "
+                     "(ladder.py --help for the commands)")
+        if k + flags[a] >= len(args):
+            sys.exit(f"ladder.py {cmd}: {a} needs a value")
+        k += 1 + flags[a]
+
+
 if __name__ == "__main__":
     cmds = {"run": cmd_run, "report": cmd_report, "tolerance": cmd_tolerance,
             "gamma": cmd_gamma}
+    if any(a in ("-h", "--help") for a in sys.argv[1:]):
+        print(__doc__)
+        sys.exit(0)
     if len(sys.argv) < 2 or sys.argv[1] not in cmds:
         print(__doc__)
         sys.exit(2)
+    check_args(sys.argv[1], sys.argv[2:])
     cmds[sys.argv[1]](sys.argv[2:])
