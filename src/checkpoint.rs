@@ -3,18 +3,18 @@
 //! does no I/O; this module only reads and writes bytes around
 //! [`Simulation::save_state`] / [`Simulation::restore_state`].
 //!
-//! # Format (version 1; every number little-endian)
+//! # Format (version 2; every number little-endian)
 //!
 //! | bytes | field |
 //! |---|---|
 //! | 8 | magic `ISPHRCKP` |
-//! | 4 | format version, u32 (1) |
+//! | 4 | format version, u32 (2; version 1 is read too) |
 //! | 8 | length of the body that follows, u64 (without the 4-byte checksum at the end) |
 //! | 4 + n | program version (u32 length, UTF-8) |
 //! | 4 + n + 4 | the resolved case as TOML (u32 length, UTF-8), then its CRC-32 |
 //! | 4 | scene fingerprint: CRC-32 of the scene as the solver sees it (output-only sensor reference data and the end time left out; a time-series piston's samples included) |
 //! | 1 + 8 | `--checkpoint-every` interval, s (flag, f64 bits) |
-//! | 8, 8, 1 + 8, 8 | time (f64), step (u64), last full time step (flag, f64), LU fall-back solves (u64) |
+//! | 8, 8, 1 + 8, 8, 8 | time (f64), step (u64), last full time step (flag, f64), LU fall-back solves (u64), floating particles anchored (u64; not in version 1) |
 //! | 8, 8, 8 | particle spacing Δx (f64), particle count n (u64), piston particle count m (u64) |
 //! | columns | pos (2n f64), vel (2n f64), p (n f64), vol (n f64), kind (n u8), normal (2n f64), surface_offset (n f64), parent (n u32), free_surface (n u8), piston (m u32) |
 //! | 4 | CRC-32 of every byte before it |
@@ -40,8 +40,8 @@ use std::path::{Path, PathBuf};
 
 /// The first eight bytes of every checkpoint file.
 pub const MAGIC: &[u8; 8] = b"ISPHRCKP";
-/// The format version this program writes and reads.
-pub const VERSION: u32 = 1;
+/// The format version this program writes; it reads this one and every earlier one.
+pub const VERSION: u32 = 2;
 /// The name the run command gives its checkpoint in the output directory.
 pub const FILE_NAME: &str = "checkpoint.bin";
 
@@ -57,7 +57,7 @@ pub enum CheckpointError {
         "not an isph-r checkpoint: it starts with {found:?}, a checkpoint starts with \"ISPHRCKP\""
     )]
     NotACheckpoint { found: String },
-    #[error("checkpoint format version {found}; this program reads version {VERSION}")]
+    #[error("checkpoint format version {found}; this program reads versions 1 to {VERSION}")]
     UnsupportedVersion { found: u32 },
     #[error(
         "the checkpoint is truncated: it has {found} bytes and needs {expected} (it was cut short, e.g. by a crash while copying it)"
@@ -102,6 +102,11 @@ pub struct Checkpoint {
     pub step: u64,
     pub dt_prev: Option<f64>,
     pub fallback_solves: u64,
+    /// Particles anchored before the checkpoint (0 from a version 1 file, which did not
+    /// record them).
+    pub floating_particles_anchored: u64,
+    /// The format version the file was written in.
+    pub format_version: u32,
     pub particles: Particles,
 }
 
@@ -302,7 +307,7 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         });
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
-    if version != VERSION {
+    if !(1..=VERSION).contains(&version) {
         return Err(CheckpointError::UnsupportedVersion { found: version });
     }
     let body = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
@@ -338,6 +343,11 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
     let step = r.u64("the step")?;
     let dt_prev = r.opt_f64("the last time step")?;
     let fallback_solves = r.u64("the fall-back solve count")?;
+    let floating_particles_anchored = if version >= 2 {
+        r.u64("the count of floating particles anchored")?
+    } else {
+        0
+    };
     let dx = r.f64("the particle spacing")?;
     // a particle takes 78 bytes of columns
     let n = r.count(78, "the particle count")?;
@@ -376,6 +386,36 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
             )));
         }
     }
+    // a zero or negative step would never reach the end time; a zero interval would
+    // checkpoint without end
+    for (what, x) in [
+        ("last time step", dt_prev),
+        ("checkpoint interval", checkpoint_every),
+    ] {
+        if let Some(x) = x.filter(|x| !(x.is_finite() && *x > 0.0)) {
+            return Err(CheckpointError::Malformed(format!(
+                "the {what} is {x} s, must be a finite number > 0"
+            )));
+        }
+    }
+    // a checkpoint is a state a step accepted: every number in it is finite
+    // (column, its numbers, numbers per particle)
+    let columns = [
+        ("pos", pos.as_flattened(), 2),
+        ("vel", vel.as_flattened(), 2),
+        ("p", &p[..], 1),
+        ("vol", &vol[..], 1),
+    ];
+    for (what, col, per) in columns {
+        if let Some(k) = col.iter().position(|x| !x.is_finite()) {
+            return Err(CheckpointError::Malformed(format!(
+                "{what} of particle {} is {}, must be finite (a checkpoint holds a state that a \
+                 step accepted)",
+                k / per,
+                col[k]
+            )));
+        }
+    }
     Ok(Checkpoint {
         program_version,
         case_toml,
@@ -385,6 +425,8 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
         step,
         dt_prev,
         fallback_solves,
+        floating_particles_anchored,
+        format_version: version,
         particles: Particles {
             pos,
             vel,
@@ -418,6 +460,8 @@ impl Checkpoint {
             step: state.step,
             dt_prev: state.dt_prev,
             fallback_solves: state.fallback_solves,
+            floating_particles_anchored: state.floating_particles_anchored,
+            format_version: VERSION,
             particles: state.particles,
         })
     }
@@ -449,6 +493,7 @@ impl Checkpoint {
         u(&mut b, self.step);
         opt(&mut b, self.dt_prev);
         u(&mut b, self.fallback_solves);
+        u(&mut b, self.floating_particles_anchored);
         f(&mut b, ps.dx);
         u(&mut b, n as u64);
         u(&mut b, ps.piston.len() as u64);
@@ -566,8 +611,16 @@ impl Checkpoint {
             step: self.step,
             dt_prev: self.dt_prev,
             fallback_solves: self.fallback_solves,
+            floating_particles_anchored: self.floating_particles_anchored,
             piston,
         })?;
+        if self.format_version < 2 {
+            warnings.push(format!(
+                "the checkpoint is format version {}, which did not record how many floating \
+                 particles were anchored before it; the run's count starts again at 0",
+                self.format_version
+            ));
+        }
         Ok((sim, warnings))
     }
 }

@@ -2,8 +2,9 @@
 //! front end drives — advance, then read the state and the sensor readings.
 
 use crate::case::Scene;
+use crate::diagnostics;
 use crate::geometry;
-use crate::particles::Particles;
+use crate::particles::{Kind, Particles};
 use crate::sensors::Sensor;
 use crate::solver::effects::{DtLimit, time_step};
 use crate::solver::pipeline::{Pipeline, StageFailure};
@@ -58,6 +59,8 @@ pub struct SimState {
     /// The last full (not target-clipped) step, s.
     pub dt_prev: Option<f64>,
     pub fallback_solves: u64,
+    /// Particles anchored so far because no free-surface row reached their cluster.
+    pub floating_particles_anchored: u64,
     /// The piston's motion source at the time of saving (None without a wave maker).
     pub piston: Option<Arc<dyn PistonMotion>>,
 }
@@ -66,6 +69,48 @@ pub struct SimState {
 #[derive(Debug, Clone, thiserror::Error)]
 #[error("the saved state does not fit this case: {0}")]
 pub struct StateMismatch(pub String);
+
+/// How far above the walls' top a saved fluid particle may be, in tank sizes (the larger of
+/// the walls' width and height): an open top lets spray rise, but not this far.
+const SAVED_HEIGHT_LIMIT: f64 = 100.0;
+
+/// Checks the positions of a saved state `b` (which may come from a file written by hand)
+/// against the simulation's present particles `a`, of the same layout: every wall and dummy
+/// particle that is not the piston's where it is now (they do not move), and every fluid
+/// particle inside the tank ([`diagnostics::check_containment`]) and less than
+/// [`SAVED_HEIGHT_LIMIT`] tank sizes above it (the cell grid spans every particle).
+fn check_saved_positions(a: &Particles, b: &Particles, cfg: &Config) -> Result<(), StateMismatch> {
+    let mut moves = vec![false; a.len()];
+    for &i in &a.piston {
+        moves[i as usize] = true;
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for i in (0..a.len()).filter(|&i| a.kind[i] != Kind::Fluid) {
+        if !moves[i] && a.pos[i] != b.pos[i] {
+            let [x, y] = b.pos[i];
+            let [x0, y0] = a.pos[i];
+            return Err(StateMismatch(format!(
+                "its {:?} particle {i} is at ({x}, {y}) m, this case has it at ({x0}, {y0}) m",
+                a.kind[i]
+            )));
+        }
+        for d in 0..2 {
+            lo[d] = lo[d].min(a.pos[i][d]);
+            hi[d] = hi[d].max(a.pos[i][d]);
+        }
+    }
+    diagnostics::check_containment(b, &cfg.half_planes, None)
+        .map_err(|e| StateMismatch(format!("its water is not inside this tank: {e}")))?;
+    let top = hi[1] + SAVED_HEIGHT_LIMIT * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    match b.fluid().find(|&i| b.pos[i][1] > top) {
+        Some(i) => Err(StateMismatch(format!(
+            "its fluid particle {i} is at y = {} m, more than {SAVED_HEIGHT_LIMIT} tank sizes \
+             above the walls (y = {top} m)",
+            b.pos[i][1]
+        ))),
+        None => Ok(()),
+    }
+}
 
 /// The case has no wave maker, so there is no piston to drive.
 #[derive(Debug, Clone, Copy, thiserror::Error)]
@@ -164,6 +209,7 @@ impl Simulation {
             step: self.step,
             dt_prev: self.dt_prev,
             fallback_solves: self.ws.fallback_solves,
+            floating_particles_anchored: self.ws.floating_particles_anchored,
             piston: self
                 .pipeline
                 .piston()
@@ -189,11 +235,13 @@ impl Simulation {
                 "one has a wave maker and the other has not".into(),
             ));
         }
+        check_saved_positions(a, b, &self.cfg)?;
         self.ps.clone_from(&s.particles);
         self.t = s.time;
         self.step = s.step;
         self.dt_prev = s.dt_prev;
         self.ws.fallback_solves = s.fallback_solves;
+        self.ws.floating_particles_anchored = s.floating_particles_anchored;
         // the neighbour lists of the restored positions, for anything read before the next step
         self.ws.grid.build(&self.ps.pos, self.cfg.search_radius);
         self.ws

@@ -87,6 +87,66 @@ fn a_run_resumed_from_a_file_is_bit_identical() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `bytes` (a version 2 checkpoint) as version 1 wrote it: without the count of floating
+/// particles anchored, which follows the LU fall-back count.
+fn as_version_1(bytes: &[u8]) -> Vec<u8> {
+    let len_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    let case_at = 20 + 4 + len_at(20);
+    // case text and its CRC, fingerprint, interval, time, step, last step, fall-backs
+    let anchored_at = case_at + 4 + len_at(case_at) + 4 + 4 + 9 + 8 + 8 + 9 + 8;
+    let mut v1 = [
+        &bytes[..anchored_at],
+        &bytes[anchored_at + 8..bytes.len() - 4],
+    ]
+    .concat();
+    v1[8..12].copy_from_slice(&1u32.to_le_bytes());
+    let body = (v1.len() - 20) as u64;
+    v1[12..20].copy_from_slice(&body.to_le_bytes());
+    let crc = crc32fast::hash(&v1);
+    v1.extend_from_slice(&crc.to_le_bytes());
+    v1
+}
+
+/// The count of floating particles anchored is part of the saved state, so a resumed run's
+/// summary gives the whole run's count; a version 1 file, which did not record it, still
+/// resumes, and says that its count starts again at 0.
+#[test]
+fn the_anchored_count_is_saved_and_a_version_1_checkpoint_still_resumes() {
+    let mut sim = flume();
+    sim.run_until(0.05, |_, _| {}).unwrap();
+    let mut ck = Checkpoint::of(&sim, None).unwrap();
+    assert_eq!(ck.format_version, checkpoint::VERSION);
+    ck.floating_particles_anchored = 3;
+    let bytes = ck.to_bytes();
+    let back = checkpoint::decode(&bytes).unwrap();
+    assert_eq!(back.floating_particles_anchored, 3);
+    let (resumed, warnings) = back.simulation(None).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(resumed.floating_particles_anchored(), 3);
+    assert_eq!(
+        Checkpoint::of(&resumed, None)
+            .unwrap()
+            .floating_particles_anchored,
+        3
+    );
+
+    let old = checkpoint::decode(&as_version_1(&bytes)).unwrap();
+    assert_eq!(old.format_version, 1);
+    assert_eq!(old.floating_particles_anchored, 0);
+    assert_eq!((old.time, old.step), (back.time, back.step));
+    assert!(old.particles.pos == back.particles.pos && old.particles.p == back.particles.p);
+    let (from_old, warnings) = old.simulation(None).unwrap();
+    assert!(
+        warnings.iter().any(|w| w.contains("format version 1")),
+        "{warnings:?}"
+    );
+    assert_eq!(from_old.floating_particles_anchored(), 0);
+    assert!(
+        checkpoint::encode(&from_old, None).unwrap() == checkpoint::encode(&sim, None).unwrap(),
+        "the version 1 file did not restore the state"
+    );
+}
+
 #[test]
 fn damaged_cut_and_foreign_checkpoints_are_refused_naming_what_is_wrong() {
     let mut sim = flume();
