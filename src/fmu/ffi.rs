@@ -2,9 +2,12 @@
 //! host's logger, and [`entry`], the one wrapper every entry point runs in. It refuses a null
 //! instance, checks the call against the state machine ([`super::guard`]), catches panics,
 //! logs every refusal and failure through the host's logger, and maps the outcome to a status.
+//! Below it, the bodies of the functions that the two standards name and lay out differently
+//! but define alike ([`get_values`], [`save_state`], …): each standard's module only adapts its
+//! signature to them.
 
 use super::guard::{self, Call, State};
-use super::tank::Tank;
+use super::tank::{Snapshot, StepFailure, Tank};
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -94,6 +97,15 @@ pub enum Refusal {
     Failed(String),
 }
 
+impl From<StepFailure> for Refusal {
+    fn from(e: StepFailure) -> Self {
+        match e {
+            StepFailure::Usage(m) => Refusal::Usage(m),
+            StepFailure::Failed(m) => Refusal::Failed(m),
+        }
+    }
+}
+
 /// Runs `work` for the instance `c` as the FMI function `name`, after checking `call`
 /// against the state machine; on success the state moves as [`guard::after`] says.
 ///
@@ -149,6 +161,18 @@ pub unsafe fn entry(
         }
     }
 }
+
+/// Exports, for each `name: why`, a function that refuses with [`unsupported`] (one the
+/// FMU's capability flags say it does not provide). It reads only the instance argument.
+macro_rules! unsupported_functions {
+    ($($name:ident: $why:literal;)*) => {$(
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $name(c: *mut c_void) -> c_int {
+            unsafe { ffi::unsupported(c, &stringify!($name)[4..], $why) }
+        }
+    )*};
+}
+pub(super) use unsupported_functions;
 
 /// Refuses a function this FMU does not provide (its capability flags say so).
 ///
@@ -239,4 +263,233 @@ pub fn load_tank(
         None => return Err("no GUID / instantiation token was given".into()),
     }
     Tank::new(text, resources.to_path_buf())
+}
+
+/// Frees an instance (`fmi2FreeInstance`, `fmi3FreeInstance`).
+///
+/// # Safety
+/// `c` is null or came from an instantiate function of this library and is freed once.
+pub unsafe fn free_instance(c: *mut c_void) {
+    if c.is_null() {
+        return;
+    }
+    // SAFETY: the caller's contract.
+    let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Instance) }));
+}
+
+/// `SetDebugLogging`.
+///
+/// # Safety
+/// As [`entry`].
+pub unsafe fn set_debug_logging(c: *mut c_void, on: bool) -> c_int {
+    unsafe {
+        entry(c, Call::SetDebugLogging, "SetDebugLogging", |i| {
+            i.logging_on = on;
+            Ok(OK)
+        })
+    }
+}
+
+/// The call that gives the start time (`fmi2SetupExperiment`, `fmi3EnterInitializationMode`).
+///
+/// # Safety
+/// As [`entry`].
+pub unsafe fn set_start_time(c: *mut c_void, call: Call, name: &str, start: f64) -> c_int {
+    unsafe {
+        entry(c, call, name, |i| {
+            i.tank.set_start_time(start).map_err(Refusal::Usage)?;
+            Ok(OK)
+        })
+    }
+}
+
+/// `ExitInitializationMode`: builds the tank; `event` is logged.
+///
+/// # Safety
+/// As [`entry`].
+pub unsafe fn exit_initialization(c: *mut c_void, event: &str) -> c_int {
+    unsafe {
+        entry(
+            c,
+            Call::ExitInitializationMode,
+            "ExitInitializationMode",
+            |i| {
+                i.tank.ensure_run().map_err(Refusal::Usage)?;
+                i.event(event);
+                Ok(OK)
+            },
+        )
+    }
+}
+
+/// `Terminate`: nothing to release before `FreeInstance`.
+///
+/// # Safety
+/// As [`entry`].
+pub unsafe fn terminate(c: *mut c_void) -> c_int {
+    unsafe { entry(c, Call::Terminate, "Terminate", |_| Ok(OK)) }
+}
+
+/// `Reset`: back to the instantiated state, the tank rebuilt on the next initialisation.
+///
+/// # Safety
+/// As [`entry`].
+pub unsafe fn reset(c: *mut c_void) -> c_int {
+    unsafe {
+        entry(c, Call::Reset, "Reset", |i| {
+            i.tank.reset();
+            Ok(OK)
+        })
+    }
+}
+
+/// The value-reference and value arrays of a get or set, checked: FMI 3 passes the number
+/// of values separately (FMI 2 has one count for both), which for scalar variables must
+/// equal the number of references.
+fn counts(nvr: usize, n_values: usize) -> Result<(), Refusal> {
+    if nvr == n_values {
+        Ok(())
+    } else {
+        Err(Refusal::Usage(format!(
+            "{nvr} value references but nValues = {n_values}: every variable of this FMU is a scalar, so they must be equal"
+        )))
+    }
+}
+
+fn null_arrays(nvr: usize) -> Refusal {
+    Refusal::Usage(format!(
+        "null value-reference or value array for {nvr} values"
+    ))
+}
+
+/// The getter of the FMU's one variable type (`fmi2GetReal`, `fmi3GetFloat64`).
+///
+/// # Safety
+/// As [`entry`]; `vr` and `values` are null or point to `nvr` elements.
+pub unsafe fn get_values(
+    c: *mut c_void,
+    name: &str,
+    vr: *const u32,
+    nvr: usize,
+    values: *mut f64,
+    n_values: usize,
+) -> c_int {
+    unsafe {
+        entry(c, Call::GetValues, name, |i| {
+            counts(nvr, n_values)?;
+            let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(values, nvr)) else {
+                return Err(null_arrays(nvr));
+            };
+            i.tank.get(vrs, out).map_err(Refusal::Usage)?;
+            Ok(OK)
+        })
+    }
+}
+
+/// The setter of the FMU's one variable type (`fmi2SetReal`, `fmi3SetFloat64`).
+///
+/// # Safety
+/// As [`get_values`].
+pub unsafe fn set_values(
+    c: *mut c_void,
+    name: &str,
+    vr: *const u32,
+    nvr: usize,
+    values: *const f64,
+    n_values: usize,
+) -> c_int {
+    unsafe {
+        entry(c, Call::SetValues, name, |i| {
+            counts(nvr, n_values)?;
+            let (Some(vrs), Some(vals)) = (slice(vr, nvr), slice(values, nvr)) else {
+                return Err(null_arrays(nvr));
+            };
+            i.tank.set(i.state, vrs, vals).map_err(Refusal::Usage)?;
+            Ok(OK)
+        })
+    }
+}
+
+/// A getter or setter of a type this FMU has no variable of (`what`): zero values is fine,
+/// any value reference is an error.
+///
+/// # Safety
+/// As [`entry`].
+pub unsafe fn no_values(c: *mut c_void, call: Call, name: &str, nvr: usize, what: &str) -> c_int {
+    unsafe {
+        entry(c, call, name, |i| {
+            if nvr == 0 {
+                Ok(OK)
+            } else {
+                Err(Refusal::Usage(format!(
+                    "this FMU has no {what} variables (all its variables are {})",
+                    if i.prefix == "fmi2" {
+                        "Real"
+                    } else {
+                        "Float64"
+                    }
+                )))
+            }
+        })
+    }
+}
+
+/// `GetFMUstate` / `GetFMUState`: saves the instance's state into `*slot` (in place when it
+/// already holds one of ours).
+///
+/// # Safety
+/// As [`entry`]; `slot` is null or valid, and `*slot` null or a state this library returned.
+pub unsafe fn save_state(c: *mut c_void, name: &str, slot: *mut *mut c_void) -> c_int {
+    unsafe {
+        entry(c, Call::GetState, name, |i| {
+            if slot.is_null() {
+                return Err(Refusal::Usage(format!(
+                    "null {} pointer",
+                    &name["Get".len()..]
+                )));
+            }
+            let snap = i.tank.save().map_err(Refusal::Usage)?;
+            if (*slot).is_null() {
+                *slot = Box::into_raw(Box::new(snap)) as *mut c_void;
+            } else {
+                *(*slot as *mut Snapshot) = snap;
+            }
+            i.event("FMU state saved");
+            Ok(OK)
+        })
+    }
+}
+
+/// `SetFMUstate` / `SetFMUState`: restores a state saved by [`save_state`].
+///
+/// # Safety
+/// As [`entry`]; `state` is null or a state this library returned and has not freed.
+pub unsafe fn restore_state(c: *mut c_void, name: &str, state: *mut c_void) -> c_int {
+    unsafe {
+        entry(c, Call::SetState, name, |i| {
+            if state.is_null() {
+                return Err(Refusal::Usage("null FMU state".into()));
+            }
+            let snap = &*(state as *const Snapshot);
+            i.tank.restore(snap).map_err(Refusal::Usage)?;
+            i.event(&format!("FMU state restored (t = {} s)", i.tank.time()));
+            Ok(OK)
+        })
+    }
+}
+
+/// `FreeFMUstate` / `FreeFMUState`: frees a saved state and nulls the slot.
+///
+/// # Safety
+/// As [`entry`]; `slot` is null or valid, and `*slot` null or a state this library returned.
+pub unsafe fn free_state(c: *mut c_void, name: &str, slot: *mut *mut c_void) -> c_int {
+    unsafe {
+        entry(c, Call::FreeState, name, |_| {
+            if !slot.is_null() && !(*slot).is_null() {
+                drop(Box::from_raw(*slot as *mut Snapshot));
+                *slot = std::ptr::null_mut();
+            }
+            Ok(OK)
+        })
+    }
 }

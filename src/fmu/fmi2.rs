@@ -11,9 +11,8 @@
 #![allow(clippy::missing_safety_doc)] // the safety contract of every function is the FMI standard's
 
 use super::description::FmiVersion;
-use super::ffi::{self, ERROR, Fmi2Logger, Instance, Logger, OK, Refusal};
+use super::ffi::{self, ERROR, Fmi2Logger, Instance, Logger, OK, Refusal, unsupported_functions};
 use super::guard::{Call, State};
-use super::tank::{Snapshot, StepFailure};
 use std::ffi::{CString, c_char, c_int, c_void};
 
 /// fmi2CallbackFunctions (FMI 2.0.4 §2.1.5).
@@ -137,11 +136,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2FreeInstance(c: *mut c_void) {
-    if c.is_null() {
-        return;
-    }
-    // SAFETY: `c` came from fmi2Instantiate and is freed once (FMI 2.0.4 §2.1.5).
-    let _ = std::panic::catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Instance) }));
+    // SAFETY: FMI 2.0.4 §2.1.5: `c` came from fmi2Instantiate and is freed once.
+    unsafe { ffi::free_instance(c) }
 }
 
 #[unsafe(no_mangle)]
@@ -151,12 +147,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     _n_categories: usize,
     _categories: *const *const c_char,
 ) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::SetDebugLogging, "SetDebugLogging", |i| {
-            i.logging_on = logging_on != 0;
-            Ok(OK)
-        })
-    }
+    unsafe { ffi::set_debug_logging(c, logging_on != 0) }
 }
 
 #[unsafe(no_mangle)]
@@ -168,12 +159,7 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _stop_time_defined: c_int,
     _stop_time: f64,
 ) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::SetupExperiment, "SetupExperiment", |i| {
-            i.tank.set_start_time(start_time).map_err(Refusal::Usage)?;
-            Ok(OK)
-        })
-    }
+    unsafe { ffi::set_start_time(c, Call::SetupExperiment, "SetupExperiment", start_time) }
 }
 
 #[unsafe(no_mangle)]
@@ -190,33 +176,17 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> c_int {
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> c_int {
-    unsafe {
-        ffi::entry(
-            c,
-            Call::ExitInitializationMode,
-            "ExitInitializationMode",
-            |i| {
-                i.tank.ensure_run().map_err(Refusal::Usage)?;
-                i.event("initialized: the tank is built");
-                Ok(OK)
-            },
-        )
-    }
+    unsafe { ffi::exit_initialization(c, "initialized: the tank is built") }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> c_int {
-    unsafe { ffi::entry(c, Call::Terminate, "Terminate", |_| Ok(OK)) }
+    unsafe { ffi::terminate(c) }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::Reset, "Reset", |i| {
-            i.tank.reset();
-            Ok(OK)
-        })
-    }
+    unsafe { ffi::reset(c) }
 }
 
 #[unsafe(no_mangle)]
@@ -226,17 +196,7 @@ pub unsafe extern "C" fn fmi2GetReal(
     nvr: usize,
     value: *mut f64,
 ) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::GetValues, "GetReal", |i| {
-            let (Some(vrs), Some(out)) = (ffi::slice(vr, nvr), ffi::slice_mut(value, nvr)) else {
-                return Err(Refusal::Usage(format!(
-                    "null value-reference or value array for {nvr} values"
-                )));
-            };
-            i.tank.get(vrs, out).map_err(Refusal::Usage)?;
-            Ok(OK)
-        })
-    }
+    unsafe { ffi::get_values(c, "GetReal", vr, nvr, value, nvr) }
 }
 
 #[unsafe(no_mangle)]
@@ -246,37 +206,15 @@ pub unsafe extern "C" fn fmi2SetReal(
     nvr: usize,
     value: *const f64,
 ) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::SetValues, "SetReal", |i| {
-            let (Some(vrs), Some(vals)) = (ffi::slice(vr, nvr), ffi::slice(value, nvr)) else {
-                return Err(Refusal::Usage(format!(
-                    "null value-reference or value array for {nvr} values"
-                )));
-            };
-            i.tank.set(i.state, vrs, vals).map_err(Refusal::Usage)?;
-            Ok(OK)
-        })
-    }
+    unsafe { ffi::set_values(c, "SetReal", vr, nvr, value, nvr) }
 }
 
-/// Getters and setters of the types this FMU has no variable of: zero values is fine, any
-/// value reference is an error.
+/// Getters and setters of the types this FMU has no variable of ([`ffi::no_values`]).
 macro_rules! no_variables_of_type {
     ($($name:ident: $call:expr, $what:literal;)*) => {$(
         #[unsafe(no_mangle)]
         pub unsafe extern "C" fn $name(c: *mut c_void, _vr: *const u32, nvr: usize) -> c_int {
-            unsafe {
-                ffi::entry(c, $call, &stringify!($name)[4..], |_| {
-                    if nvr == 0 {
-                        Ok(OK)
-                    } else {
-                        Err(Refusal::Usage(format!(
-                            "this FMU has no {} variables (all its variables are Real)",
-                            $what
-                        )))
-                    }
-                })
-            }
+            unsafe { ffi::no_values(c, $call, &stringify!($name)[4..], nvr, $what) }
         }
     )*};
 }
@@ -299,10 +237,7 @@ pub unsafe extern "C" fn fmi2DoStep(
 ) -> c_int {
     unsafe {
         ffi::entry(c, Call::DoStep, "DoStep", |i| {
-            i.tank.do_step(t, h).map_err(|e| match e {
-                StepFailure::Usage(m) => Refusal::Usage(m),
-                StepFailure::Failed(m) => Refusal::Failed(m),
-            })?;
+            i.tank.do_step(t, h)?;
             Ok(OK)
         })
     }
@@ -310,72 +245,17 @@ pub unsafe extern "C" fn fmi2DoStep(
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: *mut c_void, state: *mut *mut c_void) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::GetState, "GetFMUstate", |i| {
-            if state.is_null() {
-                return Err(Refusal::Usage("null FMUstate pointer".into()));
-            }
-            save_into(i, state)
-        })
-    }
-}
-
-/// Saves the instance's state into `*slot` (in place when it already holds one of ours).
-///
-/// # Safety
-/// `slot` is valid; `*slot` is null or a state this library returned.
-pub unsafe fn save_into(i: &mut Instance, slot: *mut *mut c_void) -> Result<c_int, Refusal> {
-    let snap = i.tank.save().map_err(Refusal::Usage)?;
-    // SAFETY: the caller's contract.
-    unsafe {
-        if (*slot).is_null() {
-            *slot = Box::into_raw(Box::new(snap)) as *mut c_void;
-        } else {
-            *(*slot as *mut Snapshot) = snap;
-        }
-    }
-    i.event("FMU state saved");
-    Ok(OK)
-}
-
-/// Restores a state saved by [`save_into`].
-///
-/// # Safety
-/// `state` is null or a state this library returned and has not freed.
-pub unsafe fn restore_from(i: &mut Instance, state: *mut c_void) -> Result<c_int, Refusal> {
-    if state.is_null() {
-        return Err(Refusal::Usage("null FMU state".into()));
-    }
-    // SAFETY: the caller's contract.
-    let snap = unsafe { &*(state as *const Snapshot) };
-    i.tank.restore(snap).map_err(Refusal::Usage)?;
-    i.event(&format!("FMU state restored (t = {} s)", i.tank.time()));
-    Ok(OK)
-}
-
-/// Frees a saved state and nulls the slot.
-///
-/// # Safety
-/// `slot` is null or valid; `*slot` is null or a state this library returned.
-pub unsafe fn free_state(slot: *mut *mut c_void) -> Result<c_int, Refusal> {
-    // SAFETY: the caller's contract.
-    unsafe {
-        if !slot.is_null() && !(*slot).is_null() {
-            drop(Box::from_raw(*slot as *mut Snapshot));
-            *slot = std::ptr::null_mut();
-        }
-    }
-    Ok(OK)
+    unsafe { ffi::save_state(c, "GetFMUstate", state) }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: *mut c_void, state: *mut c_void) -> c_int {
-    unsafe { ffi::entry(c, Call::SetState, "SetFMUstate", |i| restore_from(i, state)) }
+    unsafe { ffi::restore_state(c, "SetFMUstate", state) }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: *mut c_void, state: *mut *mut c_void) -> c_int {
-    unsafe { ffi::entry(c, Call::FreeState, "FreeFMUstate", |_| free_state(state)) }
+    unsafe { ffi::free_state(c, "FreeFMUstate", state) }
 }
 
 #[unsafe(no_mangle)]
@@ -414,17 +294,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
     }
 }
 
-/// Functions this FMU does not provide, with why.
-macro_rules! unsupported {
-    ($($name:ident: $why:literal;)*) => {$(
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn $name(c: *mut c_void) -> c_int {
-            unsafe { ffi::unsupported(c, &stringify!($name)[4..], $why) }
-        }
-    )*};
-}
-
-unsupported! {
+unsupported_functions! {
     fmi2SerializedFMUstateSize: "canSerializeFMUstate is false";
     fmi2SerializeFMUstate: "canSerializeFMUstate is false";
     fmi2DeSerializeFMUstate: "canSerializeFMUstate is false";

@@ -11,10 +11,8 @@
 #![allow(clippy::missing_safety_doc)] // the safety contract of every function is the FMI standard's
 
 use super::description::FmiVersion;
-use super::ffi::{self, ERROR, Fmi3Logger, Instance, Logger, OK, Refusal};
-use super::fmi2::{free_state, restore_from, save_into};
+use super::ffi::{self, ERROR, Fmi3Logger, Instance, Logger, OK, Refusal, unsupported_functions};
 use super::guard::{Call, State};
-use super::tank::StepFailure;
 use std::ffi::{c_char, c_int, c_void};
 
 #[unsafe(no_mangle)]
@@ -99,11 +97,8 @@ no_instance! {
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3FreeInstance(c: *mut c_void) {
-    if c.is_null() {
-        return;
-    }
-    // SAFETY: `c` came from fmi3InstantiateCoSimulation and is freed once.
-    let _ = std::panic::catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Instance) }));
+    // SAFETY: FMI 3.0 §2.3.1: `c` came from fmi3InstantiateCoSimulation and is freed once.
+    unsafe { ffi::free_instance(c) }
 }
 
 #[unsafe(no_mangle)]
@@ -113,12 +108,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     _n_categories: usize,
     _categories: *const *const c_char,
 ) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::SetDebugLogging, "SetDebugLogging", |i| {
-            i.logging_on = logging_on;
-            Ok(OK)
-        })
-    }
+    unsafe { ffi::set_debug_logging(c, logging_on) }
 }
 
 #[unsafe(no_mangle)]
@@ -131,59 +121,28 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     _stop_time: f64,
 ) -> c_int {
     unsafe {
-        ffi::entry(
+        ffi::set_start_time(
             c,
             Call::EnterInitializationMode,
             "EnterInitializationMode",
-            |i| {
-                i.tank.set_start_time(start_time).map_err(Refusal::Usage)?;
-                Ok(OK)
-            },
+            start_time,
         )
     }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(c: *mut c_void) -> c_int {
-    unsafe {
-        ffi::entry(
-            c,
-            Call::ExitInitializationMode,
-            "ExitInitializationMode",
-            |i| {
-                i.tank.ensure_run().map_err(Refusal::Usage)?;
-                i.event("initialized: the tank is built; in step mode");
-                Ok(OK)
-            },
-        )
-    }
+    unsafe { ffi::exit_initialization(c, "initialized: the tank is built; in step mode") }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Terminate(c: *mut c_void) -> c_int {
-    unsafe { ffi::entry(c, Call::Terminate, "Terminate", |_| Ok(OK)) }
+    unsafe { ffi::terminate(c) }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Reset(c: *mut c_void) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::Reset, "Reset", |i| {
-            i.tank.reset();
-            Ok(OK)
-        })
-    }
-}
-
-/// The value-reference and value arrays of a get or set, checked: FMI 3 passes the number
-/// of values separately, which for scalar variables must equal the number of references.
-fn counts(nvr: usize, n_values: usize) -> Result<(), Refusal> {
-    if nvr == n_values {
-        Ok(())
-    } else {
-        Err(Refusal::Usage(format!(
-            "{nvr} value references but nValues = {n_values}: every variable of this FMU is a scalar, so they must be equal"
-        )))
-    }
+    unsafe { ffi::reset(c) }
 }
 
 #[unsafe(no_mangle)]
@@ -194,18 +153,7 @@ pub unsafe extern "C" fn fmi3GetFloat64(
     values: *mut f64,
     n_values: usize,
 ) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::GetValues, "GetFloat64", |i| {
-            counts(nvr, n_values)?;
-            let (Some(vrs), Some(out)) = (ffi::slice(vr, nvr), ffi::slice_mut(values, nvr)) else {
-                return Err(Refusal::Usage(format!(
-                    "null value-reference or value array for {nvr} values"
-                )));
-            };
-            i.tank.get(vrs, out).map_err(Refusal::Usage)?;
-            Ok(OK)
-        })
-    }
+    unsafe { ffi::get_values(c, "GetFloat64", vr, nvr, values, n_values) }
 }
 
 #[unsafe(no_mangle)]
@@ -216,36 +164,16 @@ pub unsafe extern "C" fn fmi3SetFloat64(
     values: *const f64,
     n_values: usize,
 ) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::SetValues, "SetFloat64", |i| {
-            counts(nvr, n_values)?;
-            let (Some(vrs), Some(vals)) = (ffi::slice(vr, nvr), ffi::slice(values, nvr)) else {
-                return Err(Refusal::Usage(format!(
-                    "null value-reference or value array for {nvr} values"
-                )));
-            };
-            i.tank.set(i.state, vrs, vals).map_err(Refusal::Usage)?;
-            Ok(OK)
-        })
-    }
+    unsafe { ffi::set_values(c, "SetFloat64", vr, nvr, values, n_values) }
 }
 
-/// Getters and setters of the types this FMU has no variable of.
+/// Getters and setters of the types this FMU has no variable of ([`ffi::no_values`]).
 macro_rules! no_variables_of_type {
     ($($name:ident: $call:expr;)*) => {$(
         #[unsafe(no_mangle)]
         pub unsafe extern "C" fn $name(c: *mut c_void, _vr: *const u32, nvr: usize) -> c_int {
             unsafe {
-                ffi::entry(c, $call, &stringify!($name)[4..], |_| {
-                    if nvr == 0 {
-                        Ok(OK)
-                    } else {
-                        Err(Refusal::Usage(format!(
-                            "this FMU has no {} variables (all its variables are Float64)",
-                            &stringify!($name)[7..]
-                        )))
-                    }
-                })
+                ffi::no_values(c, $call, &stringify!($name)[4..], nvr, &stringify!($name)[7..])
             }
         }
     )*};
@@ -310,10 +238,7 @@ pub unsafe extern "C" fn fmi3DoStep(
             *terminate_simulation = false;
             *early_return = false;
             *last_successful_time = i.tank.time();
-            r.map_err(|e| match e {
-                StepFailure::Usage(m) => Refusal::Usage(m),
-                StepFailure::Failed(m) => Refusal::Failed(m),
-            })?;
+            r?;
             Ok(OK)
         })
     }
@@ -321,37 +246,20 @@ pub unsafe extern "C" fn fmi3DoStep(
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3GetFMUState(c: *mut c_void, state: *mut *mut c_void) -> c_int {
-    unsafe {
-        ffi::entry(c, Call::GetState, "GetFMUState", |i| {
-            if state.is_null() {
-                return Err(Refusal::Usage("null FMUState pointer".into()));
-            }
-            save_into(i, state)
-        })
-    }
+    unsafe { ffi::save_state(c, "GetFMUState", state) }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3SetFMUState(c: *mut c_void, state: *mut c_void) -> c_int {
-    unsafe { ffi::entry(c, Call::SetState, "SetFMUState", |i| restore_from(i, state)) }
+    unsafe { ffi::restore_state(c, "SetFMUState", state) }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3FreeFMUState(c: *mut c_void, state: *mut *mut c_void) -> c_int {
-    unsafe { ffi::entry(c, Call::FreeState, "FreeFMUState", |_| free_state(state)) }
+    unsafe { ffi::free_state(c, "FreeFMUState", state) }
 }
 
-/// Functions this FMU does not provide, with why.
-macro_rules! unsupported {
-    ($($name:ident: $why:literal;)*) => {$(
-        #[unsafe(no_mangle)]
-        pub unsafe extern "C" fn $name(c: *mut c_void) -> c_int {
-            unsafe { ffi::unsupported(c, &stringify!($name)[4..], $why) }
-        }
-    )*};
-}
-
-unsupported! {
+unsupported_functions! {
     fmi3EnterEventMode: "hasEventMode is false";
     fmi3EnterStepMode: "hasEventMode is false: the FMU is in step mode after ExitInitializationMode";
     fmi3GetNumberOfVariableDependencies: "dependencies are declared in the model description only";
