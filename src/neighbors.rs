@@ -4,8 +4,18 @@
 //! neighbours lie in its own and the eight surrounding cells. The grid is rebuilt every step
 //! (a counting sort, O(N)); neighbour lists are filled in parallel, block by block, into
 //! vectors that keep their capacity, so a step allocates nothing once the lists have grown.
+//!
+//! The grid spans every particle, up to [`MAX_CELLS`] cells: past that (a particle flung far
+//! away by a blown-up step, or read from a crafted file) the outermost cells also hold every
+//! particle beyond them. The search stays exact, because a particle's cell coordinates are
+//! clamped into the grid alike when it is binned and when it is searched from, and clamping
+//! moves two coordinates no further apart.
 
 use rayon::prelude::*;
+
+/// The most cells a grid has (64 MiB of cell offsets); a tank of 200k particles needs about
+/// 10⁵.
+pub const MAX_CELLS: usize = 1 << 23;
 
 /// Particles binned into cells, for queries at particles or at arbitrary points.
 #[derive(Debug, Default)]
@@ -38,8 +48,19 @@ impl CellGrid {
         }
         self.cell = cell;
         self.origin = lo;
-        self.nx = ((hi[0] - lo[0]) / cell).floor() as usize + 1;
-        self.ny = ((hi[1] - lo[1]) / cell).floor() as usize + 1;
+        // in f64 first: a far-away particle gives spans no integer holds
+        let max = MAX_CELLS as f64;
+        let span = |d: usize| (((hi[d] - lo[d]) / cell).floor() + 1.0).clamp(1.0, max);
+        let (mut fx, mut fy) = (span(0), span(1));
+        if fx * fy > max {
+            if fx >= fy {
+                fx = (max / fy).floor().max(1.0);
+            } else {
+                fy = (max / fx).floor().max(1.0);
+            }
+        }
+        self.nx = fx as usize;
+        self.ny = fy as usize;
         let ncell = self.nx * self.ny;
         self.start.clear();
         self.start.resize(ncell + 1, 0);
@@ -71,12 +92,20 @@ impl CellGrid {
         )
     }
 
+    /// The cell coordinates of `p`, clamped into the grid.
+    #[inline]
+    fn clamped_coords(&self, p: &[f64; 2]) -> (i64, i64) {
+        let (cx, cy) = self.cell_coords(p);
+        (
+            cx.clamp(0, self.nx as i64 - 1),
+            cy.clamp(0, self.ny as i64 - 1),
+        )
+    }
+
     #[inline]
     fn cell_index(&self, p: &[f64; 2]) -> usize {
-        let (cx, cy) = self.cell_coords(p);
-        let cx = cx.clamp(0, self.nx as i64 - 1) as usize;
-        let cy = cy.clamp(0, self.ny as i64 - 1) as usize;
-        cy * self.nx + cx
+        let (cx, cy) = self.clamped_coords(p);
+        cy as usize * self.nx + cx as usize
     }
 
     /// Calls `f(j)` for every particle j with |x_j − p| < radius (radius ≤ the cell size).
@@ -90,7 +119,7 @@ impl CellGrid {
     ) {
         debug_assert!(radius <= self.cell * (1.0 + 1e-12));
         let r2 = radius * radius;
-        let (cx, cy) = self.cell_coords(&p);
+        let (cx, cy) = self.clamped_coords(&p);
         for yy in (cy - 1).max(0)..=(cy + 1).min(self.ny as i64 - 1) {
             for xx in (cx - 1).max(0)..=(cx + 1).min(self.nx as i64 - 1) {
                 let c = yy as usize * self.nx + xx as usize;
@@ -190,6 +219,39 @@ mod tests {
             (s >> 11) as f64 / (1u64 << 53) as f64
         };
         (0..n).map(|_| [rnd() * 1.3 - 0.2, rnd() * 0.7]).collect()
+    }
+
+    /// Particles far outside the bulk (1e300 m, NaN) cap the grid at [`MAX_CELLS`] instead of
+    /// asking for more cells than memory holds, and the lists stay those of a brute search.
+    #[test]
+    fn far_away_particles_cap_the_grid_and_the_search_stays_exact() {
+        let mut pos = cloud(500, 3);
+        pos.push([0.5, 1e300]);
+        pos.push([0.5, 1e300 * (1.0 + 1e-16)]);
+        pos.push([1e300, 1e300]);
+        pos.push([-3e300, 0.3]);
+        pos.push([f64::NAN, 0.2]);
+        let radius = 0.05;
+        let mut grid = CellGrid::default();
+        grid.build(&pos, radius);
+        assert!(grid.nx * grid.ny <= MAX_CELLS, "{} x {}", grid.nx, grid.ny);
+        let mut lists = NeighborLists::default();
+        lists.rebuild(&grid, &pos, radius);
+        for (i, p) in pos.iter().enumerate() {
+            let mut brute: Vec<u32> = (0..pos.len())
+                .filter(|&j| {
+                    let (dx, dy) = (pos[j][0] - p[0], pos[j][1] - p[1]);
+                    j != i && dx * dx + dy * dy < radius * radius
+                })
+                .map(|j| j as u32)
+                .collect();
+            let mut got = lists.of(i).to_vec();
+            brute.sort_unstable();
+            got.sort_unstable();
+            assert_eq!(got, brute, "particle {i} at {p:?}");
+        }
+        // the two high particles are one another's neighbours
+        assert_eq!(lists.of(500), &[501]);
     }
 
     #[test]

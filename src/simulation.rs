@@ -70,21 +70,16 @@ pub struct SimState {
 #[error("the saved state does not fit this case: {0}")]
 pub struct StateMismatch(pub String);
 
-/// How far above the walls' top a saved fluid particle may be, in tank sizes (the larger of
-/// the walls' width and height): an open top lets spray rise, but not this far.
-const SAVED_HEIGHT_LIMIT: f64 = 100.0;
-
 /// Checks the positions of a saved state `b` (which may come from a file written by hand)
 /// against the simulation's present particles `a`, of the same layout: every wall and dummy
 /// particle that is not the piston's where it is now (they do not move), and every fluid
-/// particle inside the tank ([`diagnostics::check_containment`]) and less than
-/// [`SAVED_HEIGHT_LIMIT`] tank sizes above it (the cell grid spans every particle).
+/// particle inside the tank ([`diagnostics::check_containment`]) and below
+/// [`Config::height_limit`] (the cell grid spans every particle).
 fn check_saved_positions(a: &Particles, b: &Particles, cfg: &Config) -> Result<(), StateMismatch> {
     let mut moves = vec![false; a.len()];
     for &i in &a.piston {
         moves[i as usize] = true;
     }
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for i in (0..a.len()).filter(|&i| a.kind[i] != Kind::Fluid) {
         if !moves[i] && a.pos[i] != b.pos[i] {
             let [x, y] = b.pos[i];
@@ -94,19 +89,16 @@ fn check_saved_positions(a: &Particles, b: &Particles, cfg: &Config) -> Result<(
                 a.kind[i]
             )));
         }
-        for d in 0..2 {
-            lo[d] = lo[d].min(a.pos[i][d]);
-            hi[d] = hi[d].max(a.pos[i][d]);
-        }
     }
     diagnostics::check_containment(b, &cfg.half_planes, None)
         .map_err(|e| StateMismatch(format!("its water is not inside this tank: {e}")))?;
-    let top = hi[1] + SAVED_HEIGHT_LIMIT * (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let top = cfg.height_limit();
     match b.fluid().find(|&i| b.pos[i][1] > top) {
         Some(i) => Err(StateMismatch(format!(
-            "its fluid particle {i} is at y = {} m, more than {SAVED_HEIGHT_LIMIT} tank sizes \
-             above the walls (y = {top} m)",
-            b.pos[i][1]
+            "its fluid particle {i} is at y = {} m, more than {} tank sizes above the tank \
+             (y = {top} m)",
+            b.pos[i][1],
+            crate::solver::HEIGHT_LIMIT_TANK_SIZES
         ))),
         None => Ok(()),
     }

@@ -231,6 +231,78 @@ fn a_checkpoint_that_does_not_fit_its_case_is_refused() {
     assert!(e.contains("parent[0]"), "{e}");
 }
 
+/// A file made by hand can hold what no run writes: each such state is refused with its
+/// reason, on reading or on resuming, rather than hanging the run (a zero step) or asking
+/// the cell grid for a cell per centimetre up to a far-away particle.
+#[test]
+fn a_state_no_run_makes_is_refused_with_its_reason() {
+    let mut sim = flume();
+    sim.run_until(0.05, |_, _| {}).unwrap();
+    let ck = Checkpoint::of(&sim, None).unwrap();
+    let ps = &ck.particles;
+    let fluid = ps.fluid().next().unwrap();
+    let wall = (0..ps.len())
+        .find(|&i| ps.kind[i] == Kind::Wall && !ps.piston.contains(&(i as u32)))
+        .unwrap();
+    type Edit = fn(&mut Checkpoint, usize, usize);
+    let on_reading: [(&str, Edit, &str); 4] = [
+        (
+            "zero step",
+            |c, _, _| c.dt_prev = Some(0.0),
+            "last time step is 0 s",
+        ),
+        (
+            "negative interval",
+            |c, _, _| c.checkpoint_every = Some(-1.0),
+            "checkpoint interval is -1 s",
+        ),
+        (
+            "NaN velocity",
+            |c, f, _| c.particles.vel[f][1] = f64::NAN,
+            "vel of particle",
+        ),
+        (
+            "infinite pressure",
+            |c, f, _| c.particles.p[f] = f64::INFINITY,
+            "p of particle",
+        ),
+    ];
+    for (what, edit, says) in on_reading {
+        let mut c = ck.clone();
+        edit(&mut c, fluid, wall);
+        let e = checkpoint::decode(&c.to_bytes()).unwrap_err().to_string();
+        assert!(e.contains(says), "{what}: {e}");
+    }
+    let on_resuming: [(&str, Edit, &str); 3] = [
+        (
+            "moved wall",
+            |c, _, w| c.particles.pos[w][0] += 0.01,
+            "Wall particle",
+        ),
+        (
+            "water below the floor",
+            |c, f, _| c.particles.pos[f][1] = -1.0,
+            "not inside this tank",
+        ),
+        (
+            "water far above",
+            |c, f, _| c.particles.pos[f][1] = 1e6,
+            "tank sizes above the tank",
+        ),
+    ];
+    for (what, edit, says) in on_resuming {
+        let mut c = ck.clone();
+        edit(&mut c, fluid, wall);
+        let e = checkpoint::decode(&c.to_bytes())
+            .unwrap()
+            .simulation(None)
+            .err()
+            .unwrap_or_else(|| panic!("{what}: it was accepted"));
+        assert!(matches!(e, CheckpointError::Mismatch(_)), "{what}: {e:?}");
+        assert!(e.to_string().contains(says), "{what}: {e}");
+    }
+}
+
 #[test]
 fn an_externally_commanded_piston_is_not_checkpointed() {
     let mut sim = flume();

@@ -67,7 +67,19 @@ pub struct Config {
     pub half_planes: Vec<([f64; 2], [f64; 2])>,
 }
 
+/// How far above the tank's top a fluid particle may rise, in tank sizes (the larger of the
+/// tank's width and height). The top is open and spray may rise, but not this far: a particle
+/// there was flung by a step that blew up, and the cell grid, which spans every particle,
+/// would grow with it.
+pub const HEIGHT_LIMIT_TANK_SIZES: f64 = 100.0;
+
 impl Config {
+    /// The highest y a fluid particle may reach, m ([`HEIGHT_LIMIT_TANK_SIZES`]).
+    pub fn height_limit(&self) -> f64 {
+        let [x0, x1, y0, y1] = self.bounds;
+        y1 + HEIGHT_LIMIT_TANK_SIZES * (x1 - x0).max(y1 - y0)
+    }
+
     pub fn from_scene(scene: &Scene) -> Self {
         let dx = scene.particles.spacing;
         let kernel = Kernel::new(scene.particles.kernel, scene.particles.h_over_dx * dx);

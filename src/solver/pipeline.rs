@@ -44,6 +44,15 @@ pub enum StageFailure {
         y0: f64,
     },
     #[error(
+        "fluid particle {particle} was flung to y = {y:.4e} m, above y = {limit:.4} m ({tank_sizes} tank sizes above the tank): the run is blowing up"
+    )]
+    FlungUp {
+        particle: usize,
+        y: f64,
+        limit: f64,
+        tank_sizes: f64,
+    },
+    #[error(
         "the water collapsed at particle {particle}, ({x:.4}, {y:.4}) m: its kernel sum is {alpha:.2} times that of the initial lattice (more than {limit}): particles are piling onto each other"
     )]
     Collapsed {
@@ -464,10 +473,11 @@ impl Pipeline {
     }
 }
 
-/// NaN guards and the escape check.
+/// NaN guards and the escape checks.
 fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
     let [x0, x1, y0, _] = cfg.bounds;
     let tol = 1e-3 * ps.dx;
+    let top = cfg.height_limit();
     for i in 0..ps.len() {
         let (x, v, p) = (ps.pos[i], ps.vel[i], ps.p[i]);
         let bad = |what| StageFailure::NonFinite {
@@ -496,6 +506,45 @@ fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
                 y0,
             });
         }
+        if ps.kind[i] == Kind::Fluid && x[1] > top {
+            return Err(StageFailure::FlungUp {
+                particle: i,
+                y: x[1],
+                limit: top,
+                tank_sizes: super::HEIGHT_LIMIT_TANK_SIZES,
+            });
+        }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{StageFailure, check};
+    use crate::particles::Kind;
+    use crate::solver::Config;
+    use std::path::Path;
+
+    /// Spray may rise through the open top, but a fluid particle 100 tank sizes above it
+    /// stops the run by name (the cell grid would otherwise be stretched up to it).
+    #[test]
+    fn a_particle_flung_far_above_the_tank_stops_the_run() {
+        let scene = crate::case::load(Path::new("cases/dam_break_square.toml"), &[]).unwrap();
+        let cfg = Config::from_scene(&scene);
+        let mut ps = crate::geometry::build(&scene);
+        assert!(check(&ps, &cfg).is_ok());
+        let i = ps.fluid().next().unwrap();
+        let [_, x1, _, y1] = cfg.bounds;
+        ps.pos[i][1] = y1 + 10.0 * x1; // high spray: allowed
+        assert!(check(&ps, &cfg).is_ok());
+        ps.pos[i][1] = 1.001 * cfg.height_limit();
+        match check(&ps, &cfg) {
+            Err(e @ StageFailure::FlungUp { particle, .. }) => {
+                assert_eq!(particle, i);
+                assert!(e.to_string().contains("100 tank sizes"), "{e}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(ps.kind[i], Kind::Fluid);
+    }
 }
