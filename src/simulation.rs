@@ -74,7 +74,8 @@ pub struct StateMismatch(pub String);
 /// against the simulation's present particles `a`, of the same layout: every wall and dummy
 /// particle that is not the piston's where it is now (they do not move), and every fluid
 /// particle inside the tank ([`diagnostics::check_containment`]) and below
-/// [`Config::height_limit`] (the cell grid spans every particle).
+/// [`Config::height_limit`] (the limit the step's sanity checks apply, so that such a state is
+/// refused on resuming, with its reason, rather than by the first step).
 fn check_saved_positions(a: &Particles, b: &Particles, cfg: &Config) -> Result<(), StateMismatch> {
     let mut moves = vec![false; a.len()];
     for &i in &a.piston {

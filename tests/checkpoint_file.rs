@@ -3,6 +3,9 @@
 //! with an error naming what is wrong. Through the library (`isph_r::checkpoint`) and the
 //! command line (`run --checkpoint-every`, `resume`).
 
+mod common;
+
+use common::checkpoint_bytes::{Fields, seal};
 use isph_r::Simulation;
 use isph_r::case;
 use isph_r::checkpoint::{self, Checkpoint, CheckpointError};
@@ -90,20 +93,10 @@ fn a_run_resumed_from_a_file_is_bit_identical() {
 /// `bytes` (a version 2 checkpoint) as version 1 wrote it: without the count of floating
 /// particles anchored, which follows the LU fall-back count.
 fn as_version_1(bytes: &[u8]) -> Vec<u8> {
-    let len_at = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
-    let case_at = 20 + 4 + len_at(20);
-    // case text and its CRC, fingerprint, interval, time, step, last step, fall-backs
-    let anchored_at = case_at + 4 + len_at(case_at) + 4 + 4 + 9 + 8 + 8 + 9 + 8;
-    let mut v1 = [
-        &bytes[..anchored_at],
-        &bytes[anchored_at + 8..bytes.len() - 4],
-    ]
-    .concat();
+    let at = Fields::of(bytes).anchored();
+    let mut v1 = [&bytes[..at], &bytes[at + 8..]].concat();
     v1[8..12].copy_from_slice(&1u32.to_le_bytes());
-    let body = (v1.len() - 20) as u64;
-    v1[12..20].copy_from_slice(&body.to_le_bytes());
-    let crc = crc32fast::hash(&v1);
-    v1.extend_from_slice(&crc.to_le_bytes());
+    seal(&mut v1);
     v1
 }
 

@@ -12,6 +12,9 @@
 //! The number of inputs per property is `PROPTEST_CASES` (default here 256 for the parser,
 //! a quarter of that for the properties that build and step a simulation).
 
+mod common;
+
+use common::checkpoint_bytes::{Fields, seal};
 use isph_r::Simulation;
 use isph_r::case;
 use isph_r::checkpoint::{self, Checkpoint};
@@ -47,8 +50,6 @@ fn seed() -> &'static (Vec<u8>, Layout) {
 /// Where the parts of a version 2 checkpoint lie.
 #[derive(Debug)]
 struct Layout {
-    /// The first byte after the case text's CRC: the scalar fields start here.
-    fields: usize,
     /// The first byte of the particle columns.
     columns: usize,
     /// Particles.
@@ -57,29 +58,15 @@ struct Layout {
 
 impl Layout {
     fn of(bytes: &[u8], ck: &Checkpoint) -> Self {
-        let case_at = 20 + 4 + ck.program_version.len();
-        let fields = case_at + 4 + ck.case_toml.len() + 4;
-        // fingerprint, interval, time, step, last step, fall-backs, anchored, Δx, n, m
-        let columns = fields + 4 + 9 + 8 + 8 + 9 + 8 + 8 + 8 + 8 + 8;
+        let f = Fields::of(bytes);
         let n = ck.particles.len();
+        let columns = f.columns();
         assert_eq!(
             bytes.len(),
             columns + 78 * n + 4 * ck.particles.piston.len() + 4
         );
-        Self { fields, columns, n }
+        Self { columns, n }
     }
-}
-
-/// Writes the body length and the checksum again (after the bytes were changed).
-fn seal(bytes: &mut Vec<u8>) {
-    if bytes.len() < 24 {
-        return;
-    }
-    bytes.truncate(bytes.len() - 4);
-    let body = (bytes.len() - 20) as u64;
-    bytes[12..20].copy_from_slice(&body.to_le_bytes());
-    let crc = crc32fast::hash(bytes);
-    bytes.extend_from_slice(&crc.to_le_bytes());
 }
 
 /// Byte-level damage inside `[from, to)` of the file.
@@ -244,7 +231,7 @@ proptest! {
         let (good, layout) = seed();
         let mut bytes = good.clone();
         // the time, the step, the last time step, the two counts and Δx; or pos, vel and p
-        let base = layout.fields + 4 + 9;
+        let base = Fields::of(good).time();
         let fields = [base, base + 8, base + 17, base + 25, base + 33, base + 41];
         for (i, x) in &ds {
             let k = if in_fields {

@@ -411,23 +411,26 @@ pub unsafe fn set_values(
 }
 
 /// A getter or setter of a type this FMU has no variable of (`what`): zero values is fine,
-/// any value reference is an error.
+/// any value reference is an error. `ours` is the standard's name of the one type the FMU
+/// has (`Real` in FMI 2, `Float64` in FMI 3).
 ///
 /// # Safety
 /// As [`entry`].
-pub unsafe fn no_values(c: *mut c_void, call: Call, name: &str, nvr: usize, what: &str) -> c_int {
+pub unsafe fn no_values(
+    c: *mut c_void,
+    call: Call,
+    name: &str,
+    nvr: usize,
+    what: &str,
+    ours: &str,
+) -> c_int {
     unsafe {
-        entry(c, call, name, |i| {
+        entry(c, call, name, |_| {
             if nvr == 0 {
                 Ok(OK)
             } else {
                 Err(Refusal::Usage(format!(
-                    "this FMU has no {what} variables (all its variables are {})",
-                    if i.prefix == "fmi2" {
-                        "Real"
-                    } else {
-                        "Float64"
-                    }
+                    "this FMU has no {what} variables (all its variables are {ours})"
                 )))
             }
         })

@@ -214,7 +214,7 @@ macro_rules! no_variables_of_type {
     ($($name:ident: $call:expr, $what:literal;)*) => {$(
         #[unsafe(no_mangle)]
         pub unsafe extern "C" fn $name(c: *mut c_void, _vr: *const u32, nvr: usize) -> c_int {
-            unsafe { ffi::no_values(c, $call, &stringify!($name)[4..], nvr, $what) }
+            unsafe { ffi::no_values(c, $call, &stringify!($name)[4..], nvr, $what, "Real") }
         }
     )*};
 }

@@ -173,7 +173,8 @@ macro_rules! no_variables_of_type {
         #[unsafe(no_mangle)]
         pub unsafe extern "C" fn $name(c: *mut c_void, _vr: *const u32, nvr: usize) -> c_int {
             unsafe {
-                ffi::no_values(c, $call, &stringify!($name)[4..], nvr, &stringify!($name)[7..])
+                let (name, what) = (&stringify!($name)[4..], &stringify!($name)[7..]);
+                ffi::no_values(c, $call, name, nvr, what, "Float64")
             }
         }
     )*};

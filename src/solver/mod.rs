@@ -69,8 +69,8 @@ pub struct Config {
 
 /// How far above the tank's top a fluid particle may rise, in tank sizes (the larger of the
 /// tank's width and height). The top is open and spray may rise, but not this far: a particle
-/// there was flung by a step that blew up, and the cell grid, which spans every particle,
-/// would grow with it.
+/// there was flung by a step that blew up (the cell grid would still find its neighbours,
+/// [`crate::neighbors::MAX_CELLS`], but nothing physical is left to compute).
 pub const HEIGHT_LIMIT_TANK_SIZES: f64 = 100.0;
 
 impl Config {

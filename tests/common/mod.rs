@@ -1,9 +1,11 @@
 //! Helpers shared by the integration tests that read recordings and compare particle clouds
-//! (`tests/ros2.rs`, `tests/node_shm.rs`, `tests/shm.rs`), and the private network namespace
-//! of the tests that start DDS ([`netns`]). Each test crate compiles its own copy and uses a
+//! (`tests/ros2.rs`, `tests/node_shm.rs`, `tests/shm.rs`), the private network namespace
+//! of the tests that start DDS ([`netns`]) and a checkpoint's byte layout
+//! ([`checkpoint_bytes`]). Each test crate compiles its own copy and uses a
 //! part of it.
 #![allow(dead_code)]
 
+pub mod checkpoint_bytes;
 pub mod netns;
 
 use isph_r::msgs::build::point_cloud_columns;
