@@ -6,9 +6,13 @@
 //!
 //! The seeds are the files of `cases/`, `tests/cases/` and `tests/fuzz_corpus/case/`, each
 //! also checked as it is. The number of generated inputs per property is proptest's
-//! `PROPTEST_CASES` (default here 64, a few seconds); a longer campaign:
-//! `PROPTEST_CASES=20000 cargo test --release --test fuzz_case`. A failure is shrunk and saved
+//! `PROPTEST_CASES` (default here 64, a few seconds), drawn from a fixed seed so that every run
+//! tries the same inputs (`tests/common/fuzz.rs`); a longer campaign with new inputs:
+//! `PROPTEST_RNG_SEED=$(date +%s) PROPTEST_CASES=20000 cargo test --release --test fuzz_case`. A failure is shrunk and saved
 //! to `tests/fuzz_case.proptest-regressions` (keep it in git: it is replayed first).
+
+#[path = "common/fuzz.rs"]
+mod fuzz;
 
 use isph_r::case::{self, CaseError};
 use proptest::prelude::*;
@@ -245,18 +249,6 @@ fn override_text() -> impl Strategy<Value = String> {
     })
 }
 
-fn config() -> ProptestConfig {
-    // PROPTEST_CASES sets the count; without it, a CI-sized run
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(64);
-    ProptestConfig {
-        cases,
-        ..ProptestConfig::default()
-    }
-}
-
 #[test]
 fn every_seed_case_gives_a_scene_or_problems() {
     for (file, dir, text) in seeds() {
@@ -268,7 +260,7 @@ fn every_seed_case_gives_a_scene_or_problems() {
 }
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(fuzz::config(64, 1))]
 
     #[test]
     fn arbitrary_text_never_panics(text in "\\PC{0,400}") {

@@ -10,7 +10,8 @@
 //! positions, velocities and pressures that no run made (NaN, infinities, huge values).
 //!
 //! The number of inputs per property is `PROPTEST_CASES` (default here 256 for the parser,
-//! a quarter of that for the properties that build and step a simulation).
+//! a quarter of that for the properties that build and step a simulation), drawn from a fixed
+//! seed unless `PROPTEST_RNG_SEED` gives another (`tests/common/fuzz.rs`).
 
 mod common;
 
@@ -151,17 +152,6 @@ fn resume_and_step(ck: &Checkpoint) {
         .map_err(|e| e.to_string());
 }
 
-fn config(divide: u32) -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(256u32);
-    ProptestConfig {
-        cases: (cases / divide).max(1),
-        ..ProptestConfig::default()
-    }
-}
-
 #[test]
 fn the_seed_decodes_and_resumes() {
     let (bytes, layout) = seed();
@@ -175,7 +165,7 @@ fn the_seed_decodes_and_resumes() {
 }
 
 proptest! {
-    #![proptest_config(config(1))]
+    #![proptest_config(common::fuzz::config(256, 1))]
 
     /// Damage to the header and the scalar fields (the counts, flags and the case text's
     /// length among them), re-sealed.
@@ -207,7 +197,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config(4))]
+    #![proptest_config(common::fuzz::config(256, 4))]
 
     /// Damage to the scalar fields and the particle columns without changing their length
     /// (so the file still decodes, with values no run made), re-sealed, then resumed and

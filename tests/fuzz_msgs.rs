@@ -7,9 +7,13 @@
 //!
 //! Seeds: `tests/fuzz_corpus/piston_command/*.bin` (valid encodings in both byte orders, and
 //! damaged ones) and `tests/fuzz_corpus/case/*.csv`, each also checked as it is. The number of
-//! inputs per property is `PROPTEST_CASES` (default here 256, well under a second); a
-//! longer campaign: `PROPTEST_CASES=200000 cargo test --release --test fuzz_msgs`. Failures
+//! inputs per property is `PROPTEST_CASES` (default here 256, well under a second), drawn from a
+//! fixed seed (`tests/common/fuzz.rs`); a longer campaign with new inputs:
+//! `PROPTEST_RNG_SEED=$(date +%s) PROPTEST_CASES=200000 cargo test --release --test fuzz_msgs`. Failures
 //! are saved to `tests/fuzz_msgs.proptest-regressions` (keep it: it is replayed first).
+
+#[path = "common/fuzz.rs"]
+mod fuzz;
 
 use isph_r::msgs::{self, PistonCommand, Time};
 use isph_r::wavemaker::{Command, Commanded, Hold, PistonMotion, TimeSeries};
@@ -155,15 +159,20 @@ fn apply(bytes: &mut Vec<u8>, d: &Damage) {
     }
 }
 
-fn config() -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(256);
-    ProptestConfig {
-        cases,
-        ..ProptestConfig::default()
-    }
+/// Two runners made from the fuzz tests' configuration draw the same inputs, so a test run
+/// gives the same verdict each time on the same code (proptest's own default seed is random).
+#[test]
+fn the_fuzz_inputs_are_the_same_on_every_run() {
+    use proptest::strategy::ValueTree;
+    use proptest::test_runner::TestRunner;
+    let draw = || {
+        let mut runner = TestRunner::new(fuzz::config(1, 1));
+        proptest::collection::vec(any::<u64>(), 8)
+            .new_tree(&mut runner)
+            .unwrap()
+            .current()
+    };
+    assert_eq!(draw(), draw());
 }
 
 #[test]
@@ -200,7 +209,7 @@ fn every_seed_piston_csv_loads_or_names_the_row() {
 }
 
 proptest! {
-    #![proptest_config(config())]
+    #![proptest_config(fuzz::config(256, 1))]
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..96)) {

@@ -1,11 +1,12 @@
 //! Helpers shared by the integration tests that read recordings and compare particle clouds
 //! (`tests/ros2.rs`, `tests/node_shm.rs`, `tests/shm.rs`), the private network namespace
-//! of the tests that start DDS ([`netns`]) and a checkpoint's byte layout
-//! ([`checkpoint_bytes`]). Each test crate compiles its own copy and uses a
-//! part of it.
+//! of the tests that start DDS ([`netns`]), a checkpoint's byte layout
+//! ([`checkpoint_bytes`]), a shared-memory consumer ([`shm`]) and the fuzz tests' proptest
+//! configuration ([`fuzz`]). Each test crate compiles its own copy and uses a part of it.
 #![allow(dead_code)]
 
 pub mod checkpoint_bytes;
+pub mod fuzz;
 pub mod netns;
 
 use isph_r::msgs::build::point_cloud_columns;
