@@ -11,8 +11,9 @@
 //! machine-wide.
 
 mod common;
-use common::{Cloud, clouds, frames, same_clouds};
-use isph_r::shm::{Consumer, ServiceNames, ShmOptions, Wake};
+use common::shm::{Received, consumer_thread};
+use common::{clouds, frames, same_clouds};
+use isph_r::shm::{ServiceNames, ShmOptions};
 use isph_r::sink::Frame;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Output, Stdio};
@@ -126,8 +127,7 @@ fn rc(dir: &Path, name: &str) -> i32 {
     read(dir, name).trim().parse().unwrap_or(-1)
 }
 
-/// The sensor samples a recording's frames hold: (step, bits of each reading, NaN where a
-/// sensor did not sample), in the case's sensor order, for the frames where any sampled.
+/// The sensor samples a recording's frames hold, in the case's sensor order.
 fn recorded_sensors(frames: &[Frame]) -> Vec<(u64, Vec<u64>)> {
     let scene = isph_r::case::load(&root().join(CASE), &[]).unwrap();
     let names: Vec<String> = scene
@@ -136,79 +136,16 @@ fn recorded_sensors(frames: &[Frame]) -> Vec<(u64, Vec<u64>)> {
         .map(|s| isph_r::sensors::Sensor::from_spec(s, &scene).name)
         .collect();
     assert!(names.len() >= 2, "{names:?}");
-    frames
-        .iter()
-        .filter(|f| f.readings(&names).iter().any(Option::is_some))
-        .map(|f| {
-            let v = f.readings(&names);
-            (
-                f.step,
-                v.iter().map(|x| x.unwrap_or(f64::NAN).to_bits()).collect(),
-            )
-        })
-        .collect()
+    common::shm::recorded_sensors(frames, &names)
 }
 
-/// What the consumer in this process collected.
-#[derive(Default)]
-struct Received {
-    clouds: Vec<Cloud>,
-    /// (step, bits of the values) per sensor sample.
-    sensors: Vec<(u64, Vec<u64>)>,
-    ended: bool,
-}
-
-/// A consumer on `prefix` in a thread of this process, connected (creating the services) before
-/// this returns; it reads until the end event or `idle` without events, sending the number of
-/// clouds so far to `progress`.
+/// A consumer on `prefix` in a thread of this process, connected before this returns.
 fn consumer(
     prefix: &str,
     progress: Option<mpsc::Sender<usize>>,
     idle: Duration,
 ) -> std::thread::JoinHandle<Received> {
-    let names = ServiceNames::new(prefix).unwrap();
-    let (ready_tx, ready_rx) = mpsc::channel();
-    let h = std::thread::spawn(move || {
-        let c = Consumer::connect(&names, &options()).unwrap();
-        ready_tx.send(()).unwrap();
-        let mut r = Received::default();
-        let mut last = Instant::now();
-        loop {
-            let wake = c.wait(Duration::from_millis(100)).unwrap();
-            if wake != Wake::Timeout {
-                last = Instant::now();
-            }
-            while let Some(s) = c.next_cloud().unwrap() {
-                let h = *s.header();
-                assert_eq!(s.x().unwrap().len(), h.particle_count);
-                r.clouds.push(Cloud {
-                    step: h.step,
-                    time: h.time,
-                    x: s.x().unwrap().to_vec(),
-                    z: s.z().unwrap().to_vec(),
-                    p: s.pressure().unwrap().to_vec(),
-                });
-                if let Some(tx) = &progress {
-                    let _ = tx.send(r.clouds.len());
-                }
-            }
-            while let Some(s) = c.next_sensors().unwrap() {
-                let bits = s.values.iter().map(|x| x.to_bits()).collect();
-                r.sensors.push((s.header.step, bits));
-            }
-            if wake == Wake::End {
-                r.ended = true;
-                return r;
-            }
-            if last.elapsed() > idle {
-                return r;
-            }
-        }
-    });
-    ready_rx
-        .recv_timeout(Duration::from_secs(30))
-        .expect("consumer did not connect");
-    h
+    consumer_thread(prefix, options(), progress, idle)
 }
 
 fn prefix(name: &str) -> String {

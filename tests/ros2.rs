@@ -90,6 +90,22 @@ fn in_netns(script: &str, env: &[(&str, &str)], dir: &Path) -> Output {
     }
 }
 
+/// [`in_netns`] with the variables the scripts with the Python peer use: `BIN` (isph-r),
+/// `CASE` (the test flume), `PY` (the peer's interpreter) and `PEER` (its script), then `extra`.
+fn with_peer(script: &str, extra: &[(&str, &str)], dir: &Path) -> Output {
+    let case = root().join(CASE);
+    let peer = root().join("tests/python/ros2_peer.py");
+    let python = python();
+    let mut env = vec![
+        ("BIN", bin()),
+        ("CASE", case.to_str().unwrap()),
+        ("PY", python.to_str().unwrap()),
+        ("PEER", peer.to_str().unwrap()),
+    ];
+    env.extend_from_slice(extra);
+    in_netns(script, &env, dir)
+}
+
 fn read(dir: &Path, name: &str) -> String {
     std::fs::read_to_string(dir.join(name)).unwrap_or_default()
 }
@@ -193,20 +209,7 @@ for k in 1 2; do
 done
 "#;
     let end_s = end.to_string();
-    in_netns(
-        script,
-        &[
-            ("BIN", bin()),
-            ("CASE", case.to_str().unwrap()),
-            ("PY", python().to_str().unwrap()),
-            (
-                "PEER",
-                root().join("tests/python/ros2_peer.py").to_str().unwrap(),
-            ),
-            ("END", &end_s),
-        ],
-        &dir,
-    );
+    with_peer(script, &[("END", &end_s)], &dir);
     for k in 1..=2 {
         assert_eq!(
             (
@@ -325,7 +328,6 @@ done
 #[test]
 fn bad_piston_commands_are_refused_counted_and_survived() {
     let dir = tmp("bad");
-    let case = root().join(CASE);
     let script = r#"
 "$BIN" node "$CASE" --set time.end=1.0 --mode realtime --piston topic --wait-subscribers 1 \
     --record node.mcap 2> node.err &
@@ -334,19 +336,7 @@ NODE=$!
 echo $? > peer.rc
 wait $NODE; echo $? > node.rc
 "#;
-    in_netns(
-        script,
-        &[
-            ("BIN", bin()),
-            ("CASE", case.to_str().unwrap()),
-            ("PY", python().to_str().unwrap()),
-            (
-                "PEER",
-                root().join("tests/python/ros2_peer.py").to_str().unwrap(),
-            ),
-        ],
-        &dir,
-    );
+    with_peer(script, &[], &dir);
     let log = read(&dir, "node.err");
     assert_eq!(
         (rc(&dir, "node.rc"), rc(&dir, "peer.rc")),
@@ -424,18 +414,7 @@ NODE=$!
 echo $? > peer.rc
 wait $NODE; echo $? > node.rc
 "#;
-    in_netns(
-        script,
-        &[
-            ("BIN", bin()),
-            ("PY", python().to_str().unwrap()),
-            (
-                "PEER",
-                root().join("tests/python/ros2_peer.py").to_str().unwrap(),
-            ),
-        ],
-        &dir,
-    );
+    with_peer(script, &[], &dir);
     assert_eq!(
         (rc(&dir, "node.rc"), rc(&dir, "peer.rc")),
         (0, 0),
@@ -514,7 +493,6 @@ fn crest_controller_example_reaches_its_target() {
 #[test]
 fn lockstep_timeout_and_sigint_stop_cleanly() {
     let dir = tmp("stop");
-    let case = root().join(CASE);
     let script = r#"
 "$BIN" node "$CASE" --mode lockstep --piston topic --lockstep-timeout 1 --record timeout.mcap \
     2> timeout.err
@@ -531,19 +509,7 @@ wait $PEER_PID; echo $? > peer.rc
 "$BIN" node "$CASE" --mode lockstep 2> usage.err
 echo $? > usage.rc
 "#;
-    in_netns(
-        script,
-        &[
-            ("BIN", bin()),
-            ("CASE", case.to_str().unwrap()),
-            ("PY", python().to_str().unwrap()),
-            (
-                "PEER",
-                root().join("tests/python/ros2_peer.py").to_str().unwrap(),
-            ),
-        ],
-        &dir,
-    );
+    with_peer(script, &[], &dir);
     let log = read(&dir, "timeout.err");
     assert_eq!(rc(&dir, "timeout.rc"), 3, "{log}");
     assert!(

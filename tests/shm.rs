@@ -8,8 +8,9 @@
 //! users of iceoryx2 on the machine, do not share services.
 
 mod common;
+use common::shm::{Received, consume, recorded_sensors};
 use common::{Cloud, frames, recorded_clouds, same_clouds};
-use isph_r::shm::{Consumer, ServiceNames, ShmOptions, Wake};
+use isph_r::shm::{Consumer, ServiceNames, ShmOptions};
 use isph_r::sink::Frame;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -87,52 +88,6 @@ fn finish(child: Child) -> String {
     err
 }
 
-/// What a consumer in this process collected.
-#[derive(Default)]
-struct Received {
-    clouds: Vec<Cloud>,
-    /// (step, values) per sensor sample.
-    sensors: Vec<(u64, Vec<f64>)>,
-    ended: bool,
-}
-
-/// Reads clouds and sensors until the end event or `idle` without events; `progress` gets
-/// the number of clouds after each.
-fn consume(c: &Consumer, idle: Duration, progress: Option<&mpsc::Sender<usize>>) -> Received {
-    let mut r = Received::default();
-    let mut last = Instant::now();
-    loop {
-        let wake = c.wait(Duration::from_millis(100)).unwrap();
-        if wake != Wake::Timeout {
-            last = Instant::now();
-        }
-        while let Some(s) = c.next_cloud().unwrap() {
-            let h = *s.header();
-            assert_eq!(s.x().unwrap().len(), h.particle_count);
-            r.clouds.push(Cloud {
-                step: h.step,
-                time: h.time,
-                x: s.x().unwrap().to_vec(),
-                z: s.z().unwrap().to_vec(),
-                p: s.pressure().unwrap().to_vec(),
-            });
-            if let Some(tx) = progress {
-                let _ = tx.send(r.clouds.len());
-            }
-        }
-        while let Some(s) = c.next_sensors().unwrap() {
-            r.sensors.push((s.header.step, s.values));
-        }
-        if wake == Wake::End {
-            r.ended = true;
-            return r;
-        }
-        if last.elapsed() > idle {
-            return r;
-        }
-    }
-}
-
 /// A consumer in a thread of this process: its connection is made before this returns.
 fn consumer_thread(
     prefix: &str,
@@ -146,17 +101,7 @@ fn consumer_thread_idle(
     progress: Option<mpsc::Sender<usize>>,
     idle: Duration,
 ) -> std::thread::JoinHandle<Received> {
-    let names = ServiceNames::new(prefix).unwrap();
-    let (ready_tx, ready_rx) = mpsc::channel();
-    let h = std::thread::spawn(move || {
-        let c = Consumer::connect(&names, &options()).unwrap();
-        ready_tx.send(()).unwrap();
-        consume(&c, idle, progress.as_ref())
-    });
-    ready_rx
-        .recv_timeout(Duration::from_secs(30))
-        .expect("consumer did not connect");
-    h
+    common::shm::consumer_thread(prefix, options(), progress, idle)
 }
 
 #[test]
@@ -179,25 +124,9 @@ fn rust_consumer_receives_every_cloud_and_sensor_sample_as_published() {
     );
 
     // sensors: every frame in which the probe sampled, with the recorded values
-    let names = vec!["p_bottom".to_string()];
-    let want: Vec<(u64, Vec<u64>)> = frames
-        .iter()
-        .filter(|f| f.readings(&names).iter().any(Option::is_some))
-        .map(|f| {
-            let v = f.readings(&names);
-            (
-                f.step,
-                v.iter().map(|x| x.unwrap_or(f64::NAN).to_bits()).collect(),
-            )
-        })
-        .collect();
-    let got_sensors: Vec<(u64, Vec<u64>)> = got
-        .sensors
-        .iter()
-        .map(|(s, v)| (*s, v.iter().map(|x| x.to_bits()).collect()))
-        .collect();
+    let want = recorded_sensors(&frames, &["p_bottom".to_string()]);
     assert!(!want.is_empty(), "the probe never sampled");
-    assert_eq!(got_sensors, want, "sensor samples");
+    assert_eq!(got.sensors, want, "sensor samples");
 }
 
 /// Runs the Python consumer on `prefix` writing to `out`; returns it once it is subscribed,

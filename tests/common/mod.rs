@@ -8,6 +8,7 @@
 pub mod checkpoint_bytes;
 pub mod fuzz;
 pub mod netns;
+pub mod shm;
 
 use isph_r::msgs::build::point_cloud_columns;
 use isph_r::record::{self, ReplayOptions};
