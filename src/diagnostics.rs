@@ -21,7 +21,7 @@ use crate::kernel::Kernel;
 use crate::neighbors::NeighborLists;
 use crate::particles::{Kind, Particles};
 use crate::simulation::{Simulation, StepReport};
-use crate::solver::{Workspace, past_wall};
+use crate::solver::past_wall;
 
 /// Mechanical energy of the fluid, J per metre of tank width.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,11 +96,6 @@ pub fn mean_density_ratio(
         count += 1;
     }
     (count > 0).then(|| (sum / count as f64, count))
-}
-
-/// [`mean_density_ratio`] with the step's own neighbour lists and interior flags.
-pub fn compression(ps: &Particles, ws: &Workspace, kernel: &Kernel, lattice_sum: f64) -> f64 {
-    mean_density_ratio(ps, &ws.nbr, &ws.interior, kernel, lattice_sum).map_or(0.0, |(a, _)| a - 1.0)
 }
 
 /// A fluid particle that is not where water can be.
@@ -190,6 +185,10 @@ pub struct Monitor {
     pub max_excess: f64,
     /// The largest |⟨α⟩ − 1| of the interior fluid (see [`mean_density_ratio`]).
     pub worst_compression: f64,
+    /// When the worst compression was seen (s) and over how many interior particles the
+    /// mean was taken then: a thin jet or sheet may leave only a handful, and then ⟨α⟩ is
+    /// the packing of those few, not of the water.
+    pub worst_compression_at: (f64, usize),
     /// The largest pressure-solver iteration count of a step.
     pub max_iterations: usize,
     pub steps: u64,
@@ -212,6 +211,7 @@ impl Monitor {
             work: 0.0,
             max_excess: 0.0,
             worst_compression: 0.0,
+            worst_compression_at: (sim.time(), 0),
             max_iterations: 0,
             steps: 0,
             time: sim.time(),
@@ -248,8 +248,15 @@ impl Monitor {
         self.energy = energy(ps, self.rho, self.g);
         let excess = self.energy.total() - self.initial.total() - self.work;
         self.max_excess = self.max_excess.max(excess);
-        let c = compression(ps, ws, &cfg.kernel, cfg.lattice_sum);
-        self.worst_compression = self.worst_compression.max(c.abs());
+        if let Some((a, interior)) =
+            mean_density_ratio(ps, &ws.nbr, &ws.interior, &cfg.kernel, cfg.lattice_sum)
+        {
+            let c = (a - 1.0).abs();
+            if c > self.worst_compression {
+                self.worst_compression = c;
+                self.worst_compression_at = (r.time, interior);
+            }
+        }
         self.max_iterations = self.max_iterations.max(r.solver_iterations);
         self.steps += 1;
         self.time = r.time;

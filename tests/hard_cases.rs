@@ -51,10 +51,13 @@ fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64, judge: Jud
         }
     });
     eprintln!(
-        "{label}: {:.2} s simulated in {} steps; worst compression {:.3} %; E − E₀ = {:+.4} J/m, work in {:.4} J/m, largest excess {:+.2e} of ρgΣVy; solver iterations at most {}",
+        "{label}: {:.2} s simulated in {} steps; worst compression {:.3} % (t = {:.3} s, over {} interior particles of {}); E − E₀ = {:+.4} J/m, work in {:.4} J/m, largest excess {:+.2e} of ρgΣVy; solver iterations at most {}",
         m.time,
         m.steps,
         100.0 * m.worst_compression,
+        m.worst_compression_at.0,
+        m.worst_compression_at.1,
+        sim.particles().fluid().count(),
         m.energy.total() - m.initial.total(),
         m.work,
         m.max_excess / scale,
@@ -77,8 +80,10 @@ fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64, judge: Jud
     }
     assert!(
         m.worst_compression <= 0.01,
-        "{label}: the water was compressed by {:.2} % (at most 1 %)",
-        100.0 * m.worst_compression
+        "{label}: the water was compressed by {:.2} % (at most 1 %) at t = {:.3} s, over {} interior particles",
+        100.0 * m.worst_compression,
+        m.worst_compression_at.0,
+        m.worst_compression_at.1
     );
     assert!(
         m.max_excess <= 1e-3 * scale,
@@ -125,11 +130,12 @@ fn dam_break_to_t_10_stays_finite_and_contained() {
     dam_break(Judge::Stability);
 }
 
-/// Known failure (README, "Hard cases"): the overturning jet thins to a few particles, whose
-/// kernel sums read as 4 % (a/40) to 67 % (a/20) expansion, and the collapse gains 0.9–1.8 %
-/// of ρgΣVy.
+/// Known failure (README, "Hard cases"): after the far wall the water is a sheet a few
+/// particles thick with few clearly interior particles (the worst, 16.5 % at t = 0.504 s, is
+/// the mean over one of the 400; from 0.53 to 0.62 s 2–31 of them read 5–9 % expanded), and
+/// the collapse gains 1.7 % of ρgΣVy.
 #[test]
-#[ignore = "known failure: volume (the overturning jet reads 4-67 % expanded) and energy (+0.9-1.8 % of the potential energy during the collapse); README, Hard cases"]
+#[ignore = "known failure: volume (the thin sheet's few interior particles read 5-17 % expanded) and energy (+0.9-1.8 % of the potential energy during the collapse); README, Hard cases"]
 fn dam_break_to_t_10_volume_and_energy() {
     dam_break(Judge::All);
 }
