@@ -370,8 +370,12 @@ def particles_of(case, dx):
 def extrapolate(rows, r):
     """Wall time of a rung that did not run: its particles (`isph-r check`) times the steps of
     the finest measured rung at the same CFL scaled by the spacing ratio (steps ~ 1/dx under a
-    CFL limit), divided by the particle-steps/s of that rung. The machine's load makes the
-    measured times themselves uncertain by a factor of 2-4 (see README)."""
+    CFL limit), divided by a particle-steps/s rate. The rate falls with the particle count (the
+    pressure solve's iterations grow), so with two measured rungs below it is carried on
+    geometrically, rate_1 * (rate_1 / rate_0) ** (log(n / n1) / log(n1 / n0)); with one it is
+    that rung's (an estimate that was half the real time for the d/40 slope at CFL 0.2). The
+    machine's load makes the measured times themselves uncertain by a factor of 2-4 (see
+    README)."""
     pts = sorted((rung_n(q["spacing"]), q) for q in rows
                  if q["case"] == r["case"] and q["cfl"] == r["cfl"] and "wall" in q)
     n = rung_n(r["spacing"])
@@ -383,8 +387,13 @@ def extrapolate(rows, r):
     if not total:
         return ""
     steps = q["steps"] * n / n1
-    return (f"; would take ≈ {total * steps / q['pps']:.0f} s ({total} particles, ≈ {steps:.0f}"
-            f" steps at the {q['spacing']} rate of {q['pps']:.2g} particle-steps/s)")
+    rate, how = q["pps"], f"the {q['spacing']} rate"
+    if len(pts) >= 2:
+        n0, q0 = pts[-2]
+        rate = q["pps"] * (q["pps"] / q0["pps"]) ** (math.log(n / n1) / math.log(n1 / n0))
+        how = f"the {q0['spacing']} → {q['spacing']} trend"
+    return (f"; would take ≈ {total * steps / rate:.0f} s ({total} particles, ≈ {steps:.0f}"
+            f" steps at {how}, {rate:.2g} particle-steps/s)")
 
 
 def plot(rows):
