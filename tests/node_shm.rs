@@ -103,6 +103,20 @@ fn spawn_in_netns(script: &str, env: &[(&str, &str)], dir: &Path) -> NetnsRun {
     })
 }
 
+/// [`spawn_in_netns`] with the variables every node script uses: `BIN` (isph-r), `CASE` (the
+/// test flume) and `BUFFER` (the consumer queue length), then `extra`.
+fn spawn_node(script: &str, extra: &[(&str, &str)], dir: &Path) -> NetnsRun {
+    let case = root().join(CASE);
+    let buffer = BUFFER.to_string();
+    let mut env = vec![
+        ("BIN", bin()),
+        ("CASE", case.to_str().unwrap()),
+        ("BUFFER", buffer.as_str()),
+    ];
+    env.extend_from_slice(extra);
+    spawn_in_netns(script, &env, dir)
+}
+
 impl NetnsRun {
     fn wait(self) -> Output {
         let out = self.child.wait_with_output().unwrap();
@@ -160,23 +174,12 @@ fn free_running_node_publishes_every_cloud_on_shm_as_it_records_them() {
     let dir = tmp("free");
     let p = prefix("free");
     let c = consumer(&p, None, Duration::from_secs(60));
-    let case = root().join(CASE);
     let script = r#"
 "$BIN" node "$CASE" --set time.end=0.5 --mode free --particles-every 5 --record node.mcap \
     --shm --shm-prefix "$PREFIX" --shm-buffer "$BUFFER" 2> node.err
 echo $? > node.rc
 "#;
-    let buffer = BUFFER.to_string();
-    let run = spawn_in_netns(
-        script,
-        &[
-            ("BIN", bin()),
-            ("CASE", case.to_str().unwrap()),
-            ("PREFIX", &p),
-            ("BUFFER", &buffer),
-        ],
-        &dir,
-    );
+    let run = spawn_node(script, &[("PREFIX", &p)], &dir);
     run.wait();
     let log = read(&dir, "node.err");
     assert_eq!(rc(&dir, "node.rc"), 0, "{log}");
@@ -223,25 +226,12 @@ fn node_default_prefix_is_its_namespace_and_name() {
         );
         let dir = tmp(&format!("default{k}"));
         let c = consumer(want_prefix, None, Duration::from_secs(60));
-        let case = root().join(CASE);
         let script = r#"
 "$BIN" node "$CASE" --set time.end=0.2 --namespace "$NS" --name "$NAME" --record node.mcap \
     --shm --shm-buffer "$BUFFER" 2> node.err
 echo $? > node.rc
 "#;
-        let buffer = BUFFER.to_string();
-        spawn_in_netns(
-            script,
-            &[
-                ("BIN", bin()),
-                ("CASE", case.to_str().unwrap()),
-                ("NS", ns),
-                ("NAME", name),
-                ("BUFFER", &buffer),
-            ],
-            &dir,
-        )
-        .wait();
+        spawn_node(script, &[("NS", ns), ("NAME", name)], &dir).wait();
         let log = read(&dir, "node.err");
         assert_eq!(rc(&dir, "node.rc"), 0, "{log}");
         assert!(
@@ -268,7 +258,6 @@ fn sigint_ends_the_node_shm_stream_cleanly() {
     let p = prefix("sigint");
     let (tx, rx) = mpsc::channel();
     let c = consumer(&p, Some(tx), Duration::from_secs(60));
-    let case = root().join(CASE);
     // realtime, so the run is still going when the signal comes; the test says when (`go`)
     let script = r#"
 "$BIN" node "$CASE" --set time.end=100 --mode realtime --record node.mcap \
@@ -278,17 +267,7 @@ while [ ! -e go ] && kill -0 $NODE 2> /dev/null; do sleep 0.05; done
 kill -INT $NODE
 wait $NODE; echo $? > node.rc
 "#;
-    let buffer = BUFFER.to_string();
-    let run = spawn_in_netns(
-        script,
-        &[
-            ("BIN", bin()),
-            ("CASE", case.to_str().unwrap()),
-            ("PREFIX", &p),
-            ("BUFFER", &buffer),
-        ],
-        &dir,
-    );
+    let run = spawn_node(script, &[("PREFIX", &p)], &dir);
     let deadline = Instant::now() + Duration::from_secs(120);
     while rx
         .recv_timeout(deadline.saturating_duration_since(Instant::now()))
@@ -324,7 +303,6 @@ fn sigint_while_waiting_for_subscribers_still_ends_the_shm_stream() {
     let dir = tmp("sigint_wait");
     let p = prefix("sigint_wait");
     let c = consumer(&p, None, Duration::from_secs(60));
-    let case = root().join(CASE);
     let script = r#"
 "$BIN" node "$CASE" --wait-subscribers 1 --wait-timeout 300 \
     --shm --shm-prefix "$PREFIX" --shm-buffer "$BUFFER" 2> node.err &
@@ -335,18 +313,7 @@ done
 kill -INT $NODE
 wait $NODE; echo $? > node.rc
 "#;
-    let buffer = BUFFER.to_string();
-    spawn_in_netns(
-        script,
-        &[
-            ("BIN", bin()),
-            ("CASE", case.to_str().unwrap()),
-            ("PREFIX", &p),
-            ("BUFFER", &buffer),
-        ],
-        &dir,
-    )
-    .wait();
+    spawn_node(script, &[("PREFIX", &p)], &dir).wait();
     let log = read(&dir, "node.err");
     assert_eq!(rc(&dir, "node.rc"), 130, "{log}");
     assert!(
@@ -365,17 +332,11 @@ wait $NODE; echo $? > node.rc
 #[test]
 fn node_shm_options_are_checked_on_the_command_line() {
     let dir = tmp("options");
-    let case = root().join(CASE);
     let script = r#"
 "$BIN" node "$CASE" --shm --shm-prefix no_slash 2> prefix.err; echo $? > prefix.rc
 "$BIN" node "$CASE" --shm-prefix a/ 2> requires.err; echo $? > requires.rc
 "#;
-    spawn_in_netns(
-        script,
-        &[("BIN", bin()), ("CASE", case.to_str().unwrap())],
-        &dir,
-    )
-    .wait();
+    spawn_node(script, &[], &dir).wait();
     let err = read(&dir, "prefix.err");
     assert_eq!(rc(&dir, "prefix.rc"), 2, "{err}");
     assert!(err.contains("must be non-empty and end in '/'"), "{err}");
