@@ -131,11 +131,11 @@ fn dam_break_to_t_10_stays_finite_and_contained() {
 }
 
 /// Known failure (README, "Hard cases"): after the far wall the water is a sheet a few
-/// particles thick with few clearly interior particles (the worst, 16.5 % at t = 0.504 s, is
-/// the mean over one of the 400; from 0.53 to 0.62 s 2–31 of them read 5–9 % expanded), and
-/// the collapse gains 1.7 % of ρgΣVy.
+/// particles thick with few clearly interior particles (the worst, 16–20 % at t ≈ 0.5 s, is
+/// the mean over one or two of the 400; from 0.53 to 0.62 s 2–31 of them read 5–9 %
+/// expanded), and the collapse gains 1.7 % of ρgΣVy.
 #[test]
-#[ignore = "known failure: volume (the thin sheet's few interior particles read 5-17 % expanded) and energy (+0.9-1.8 % of the potential energy during the collapse); README, Hard cases"]
+#[ignore = "known failure: volume (the thin sheet's few interior particles read 5-20 % expanded) and energy (+0.9-1.8 % of the potential energy during the collapse); README, Hard cases"]
 fn dam_break_to_t_10_volume_and_energy() {
     dam_break(Judge::All);
 }
