@@ -526,7 +526,7 @@ mod tests {
     use std::path::Path;
 
     /// Spray may rise through the open top, but a fluid particle 100 tank sizes above it
-    /// stops the run by name (the cell grid would otherwise be stretched up to it).
+    /// stops the run by name: it was flung there by a step that blew up.
     #[test]
     fn a_particle_flung_far_above_the_tank_stops_the_run() {
         let scene = crate::case::load(Path::new("cases/dam_break_square.toml"), &[]).unwrap();
