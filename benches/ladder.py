@@ -6,7 +6,7 @@ spacings (each half the last) and time-step factors (`time.cfl`), keeps every ru
 `summary.json` and `sensors.csv` under `benches/results/ladder_runs/` (gitignored), and
 tabulates particles, steps, wall time, particle-steps/s and the error of each run.
 
-    python3 benches/ladder.py run [--only CASE] [--budget SECONDS]   # runs what is missing
+    python3 benches/ladder.py run [--only CASE] [--budget SECONDS] [--again]  # runs what is missing
     python3 benches/ladder.py report                                  # table + plot
     python3 benches/ladder.py tolerance                               # solver tolerance axis
     python3 benches/ladder.py gamma [--big] [--report]                # density term against CFL
@@ -23,9 +23,12 @@ slope at CFL 0.4, whose γ = 0.1 run collapsed (about 20 minutes on this machine
 tabulates the runs already there without running anything.
 
 `run` goes through the rungs cheapest first and skips a run whose summary exists, so it can
-be stopped and resumed; `--budget` stops starting new runs after that many seconds. `report`
-writes `benches/results/ladder.md`, `benches/results/ladder.csv` and, when matplotlib is
-importable, `benches/results/ladder.png` (error against wall time, log-log).
+be stopped and resumed; it also skips a rung that the committed `ladder.csv` already holds
+(the run directories are not in git), unless `--again`; `--budget` stops starting new runs
+after that many seconds. `report` writes `benches/results/ladder.md`,
+`benches/results/ladder.csv` and, when matplotlib is importable, `benches/results/ladder.png`
+(error against wall time, log-log), from the run directories and, for a rung that has none,
+the row of the last `ladder.csv` (marked *earlier*).
 
 Error definitions (the same as the tests):
 * dam_break_square (tests/dam_break.rs): Z = x_front/a, T = t sqrt(g/a); front error = max
@@ -124,16 +127,21 @@ def cmd_run(args):
     only = None
     budget = math.inf
     queue = None
+    again = False
     it = iter(args)
     for a in it:
         if a == "--only":
             only = next(it)
+        elif a == "--again":
+            again = True
         elif a == "--budget":
             budget = float(next(it))
         elif a == "--queue":
             # CASE:SPACING:CFL,... e.g. dam_break_square:a/80:0.2 - runs in this order first
             queue = [tuple(q.split(":")) for q in next(it).split(",")]
     t0 = time.time()
+    # the rungs of the last ladder.csv count as run unless --again
+    earlier = {} if again else earlier_rows()
     runs = all_runs()
     if queue:
         pos = {(c, lab, str(cfl)): i for i, (_, c, lab, _, cfl) in enumerate(runs)}
@@ -144,6 +152,8 @@ def cmd_run(args):
             continue
         out = run_dir(case, label, cfl)
         if os.path.exists(os.path.join(out, "summary.json")):
+            continue
+        if (case, label, cfl) in earlier:
             continue
         # a shared machine runs about 2x slower than the estimate
         if time.time() - t0 + 2.0 * cost > budget:
@@ -264,13 +274,48 @@ PLOTTED = {"dam_break_square": "front (shifted)", "dam_break_wide": "impact",
            "solitary_slope_90": "run-up"}
 
 
+def end_time(case):
+    """Simulated time of a rung that ran to its end: the ladder's END or the case file's."""
+    if END[case] is not None:
+        return END[case]
+    import tomllib
+    with open(os.path.join(ROOT, "cases", case + ".toml"), "rb") as f:
+        return float(tomllib.load(f)["time"]["end"])
+
+
+def earlier_rows():
+    """The rows of the last `ladder.csv`, by (case, spacing, cfl): the run directories are not
+    in git (they hold every run's sensors), so a clone, or a session that ran only the missing
+    rungs, has some rungs only there."""
+    path = os.path.join(RESULTS, "ladder.csv")
+    if not os.path.exists(path):
+        return {}
+    with open(path, newline="") as f:
+        return {(r["case"], r["spacing"], float(r["cfl"])): r for r in csv.DictReader(f)}
+
+
+KEYS = {
+    "dam_break_square": ["front (shifted)", "shift", "front unshifted", "height"],
+    "dam_break_wide": ["impact", "impact t*", "plateau", "plateau p*"],
+    "solitary_slope_90": ["gauge crest", "run-up", "R/d", "crest m"],
+}
+
+
 def collect():
     rows = []
+    earlier = earlier_rows()
     for _, case, label, dx, cfl in sorted(all_runs(), key=lambda r: (r[1], rung_n(r[2]), r[4])):
         out = run_dir(case, label, cfl)
         row = {"case": case, "spacing": label, "dx": dx, "cfl": cfl}
         sj = os.path.join(out, "summary.json")
-        if os.path.exists(sj):
+        old = earlier.get((case, label, cfl))
+        if not os.path.exists(sj) and old is not None:
+            # measured by an earlier `run`; its run directory is not here
+            row.update(status="ran (earlier: from ladder.csv)", fluid=int(old["fluid"]),
+                       total=int(old["total"]), steps=int(old["steps"]),
+                       wall=float(old["wall_s"]), pps=float(old["pps"]), sim_t=end_time(case),
+                       err={k: float(old[f"err{i + 1}"]) for i, k in enumerate(KEYS[case])})
+        elif os.path.exists(sj):
             with open(sj) as f:
                 sm = json.load(f)
             row.update(status="ran" if sm.get("error") is None else
@@ -305,7 +350,8 @@ def cmd_report(_args):
     rows = collect()
     lines = ["# Accuracy ladders", "",
              "Generated by `python3 benches/ladder.py report` from the runs under "
-             "`benches/results/ladder_runs/`. Particles: total (fluid + wall + dummy); "
+             "`benches/results/ladder_runs/` (rows whose status says *earlier* were measured by an earlier "
+             "`run` and are carried over from the last `ladder.csv`). Particles: total (fluid + wall + dummy); "
              "wall time as measured on the machine it ran on (see README for the conditions); "
              "× real time: simulated time over wall time (above 1: faster than real time). "
              "Error definitions: the docstring of `benches/ladder.py`.", ""]
@@ -316,11 +362,7 @@ def cmd_report(_args):
                            "plateau rel. error", "plateau p*"],
         "solitary_slope_90": ["gauge crest rel. error", "run-up rel. error", "R/d", "crest m"],
     }
-    keys = {
-        "dam_break_square": ["front (shifted)", "shift", "front unshifted", "height"],
-        "dam_break_wide": ["impact", "impact t*", "plateau", "plateau p*"],
-        "solitary_slope_90": ["gauge crest", "run-up", "R/d", "crest m"],
-    }
+    keys = KEYS
     csv_rows = []
     for case in LADDERS:
         lines += [f"## {case}", "",
