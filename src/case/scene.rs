@@ -221,8 +221,9 @@ pub enum Preconditioner {
     BlockIlu0 {
         blocks: usize,
     },
-    /// One V-cycle of smoothed aggregation algebraic multigrid (src/solver/amg.rs), set up
-    /// afresh for each matrix.
+    /// Smoothed aggregation algebraic multigrid (src/solver/amg.rs), set up afresh for each
+    /// matrix: its coarse levels around two-block ILU(0) smoothing of the finest level
+    /// (src/solver/linear.rs).
     Amg,
 }
 

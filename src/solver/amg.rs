@@ -35,6 +35,11 @@
 //! BiCGSTAB's iterates — are the same bits on any number of threads. A V-cycle with fixed
 //! smoothers is a fixed linear operator, as BiCGSTAB's preconditioner must be.
 //!
+//! The pressure solve does not use [`Amg::apply`]'s Gauss–Seidel on the finest level: it
+//! smooths that level with block ILU(0) and asks this module only for the coarse-grid
+//! correction ([`Amg::coarse_correction`]; [`super::linear`] has why). Gauss–Seidel stays the
+//! smoother of the coarse levels.
+//!
 //! The matrix changes every step (the particles move), so the hierarchy is rebuilt for every
 //! solve; its buffers are kept and only grow, so once the first solves have sized them a run
 //! whose matrices do not grow allocates nothing here.
@@ -208,6 +213,58 @@ impl Amg {
             rhs,
             z,
         );
+    }
+
+    /// out = P V(R r): the coarse-grid correction of the finest level, for a caller that
+    /// smooths the finest level itself ([`super::linear`]'s preconditioner smooths it with
+    /// block ILU(0)): r restricted, one V-cycle from a zero guess on the coarse levels (smoothed
+    /// as in [`Amg::apply`]), prolonged. A hierarchy of one level (a matrix small enough to
+    /// factorise) gives the exact solve.
+    pub fn coarse_correction(&mut self, a0: &Csr, r: &[f64], out: &mut [f64]) {
+        let coarse = Coarse {
+            lu: &self.lu,
+            piv: &self.piv,
+            dense: self.dense,
+        };
+        if self.used <= 1 {
+            cycle(
+                &mut self.levels[..1],
+                &self.mats[..1],
+                &coarse,
+                0,
+                a0,
+                r,
+                out,
+            );
+            return;
+        }
+        let (lev, rest) = self.levels[..self.used].split_first_mut().unwrap();
+        let mut nb = std::mem::take(&mut rest[0].b);
+        let mut nx = std::mem::take(&mut rest[0].x);
+        lev.r.mul(r, &mut nb);
+        cycle(
+            rest,
+            &self.mats[..self.used],
+            &coarse,
+            1,
+            &self.mats[1],
+            &nb,
+            &mut nx,
+        );
+        let p = &lev.p;
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(i, o)| {
+                let (c, v) = p.row(i);
+                *o = c
+                    .iter()
+                    .zip(v)
+                    .map(|(&j, &v)| v * nx[j as usize])
+                    .sum::<f64>();
+            });
+        rest[0].b = nb;
+        rest[0].x = nx;
     }
 }
 
@@ -716,12 +773,13 @@ mod tests {
             })
     }
 
-    /// With 4× and 16× the rows, AMG's iterations grow far less than ILU(0)'s (on this model
-    /// 7, 8, 14 against ILU(0)'s 42, 68, 119: not quite bounded, the convection making it
-    /// nonsymmetric costs the V-cycle some; with Gershgorin's weight, before the power
-    /// estimate, the symmetric Laplacian took 7, 8, 10 and the flume's own matrices 4 to 7 from
-    /// 5k to 144k rows); both reach the tolerance and the solution. The 16× count is at the
-    /// test's 2× limit.
+    /// With 4× and 16× the rows, AMG's iterations grow far less than ILU(0)'s (on this model,
+    /// with block ILU(0) smoothing the finest level as the pressure solve has it, 6, 7, 12
+    /// against ILU(0)'s 42, 68, 121; with the hierarchy's own Gauss–Seidel there, 7, 8, 14: not
+    /// quite bounded, the convection making it nonsymmetric costs the cycle some; with
+    /// Gershgorin's weight, before the power estimate, the symmetric Laplacian took 7, 8, 10
+    /// and the flume's own matrices 4 to 7 from 5k to 144k rows); both reach the tolerance and
+    /// the solution. The test's limit is twice the coarsest count.
     #[test]
     fn amg_iterations_stay_bounded_as_the_grid_is_refined() {
         let mut amg_its = Vec::new();

@@ -3,9 +3,15 @@
 //! * [`Method::Bicgstab`]: BiCGSTAB (van der Vorst 1992, SIAM J. Sci. Stat. Comput. 13:631),
 //!   right-preconditioned with Jacobi, ILU(0) (Saad 2003, *Iterative Methods for Sparse
 //!   Linear Systems*, §10.3) or block ILU(0) (block Jacobi with ILU(0) blocks, Saad 2003
-//!   §12.1: the default, its blocks factorised and applied in parallel) or one V-cycle of
-//!   smoothed aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996, Computing
-//!   56:179; [`super::amg`]), warm-started from
+//!   §12.1: the default, its blocks factorised and applied in parallel) or a two-grid cycle
+//!   of smoothed aggregation algebraic multigrid (Vaněk, Mandel & Brezina 1996, Computing
+//!   56:179; [`super::amg`]) whose finest level is smoothed by block ILU(0), once before and
+//!   once after the coarse correction, and whose coarse levels are one V-cycle of the
+//!   hierarchy (ILU smoothing: Trottenberg, Oosterlee & Schüller 2001, *Multigrid*). Measured on
+//!   the shipped 90° slope tank (20 474 particles, 9 s): the hierarchy's own Gauss–Seidel on
+//!   the finest level needed 12.5 iterations a solve on average and up to 52 once the wave ran
+//!   up the wall, with a solve 1.40× as long as block ILU(0)'s (24.0, up to 34); with ILU(0)
+//!   smoothing 6.8 and up to 12, and the solve as long as block ILU(0)'s. Warm-started from
 //!   the caller's initial guess. Convergence is judged on the true relative residual
 //!   ‖b − Ax‖/‖b‖. The ILU(0) factors are computed in double precision and applied from a
 //!   single-precision copy of their values (mixed-precision preconditioning, as surveyed by
@@ -198,7 +204,14 @@ pub struct LinearSolver {
     permuted: [Vec<f64>; 2],
     /// The multigrid hierarchy (rebuilt for each matrix, its buffers kept).
     amg: Amg,
+    /// The residual and the correction of [`Self::amg_cycle`].
+    amg_work: [Vec<f64>; 2],
 }
+
+/// Blocks of the block ILU(0) that smooths the finest level of [`Preconditioner::Amg`] (as
+/// `solver.blocks` defaults to for block ILU(0): one per core here, and the same bits on any
+/// number of threads).
+const AMG_SMOOTHER_BLOCKS: usize = 2;
 
 impl LinearSolver {
     pub fn new(choice: LinearSolverChoice) -> Self {
@@ -217,6 +230,7 @@ impl LinearSolver {
             next: Vec::new(),
             permuted: [Vec::new(), Vec::new()],
             amg: Amg::default(),
+            amg_work: [Vec::new(), Vec::new()],
         }
     }
 
@@ -225,7 +239,7 @@ impl LinearSolver {
         matches!(
             self.choice,
             LinearSolverChoice::Bicgstab {
-                preconditioner: Preconditioner::BlockIlu0 { .. },
+                preconditioner: Preconditioner::BlockIlu0 { .. } | Preconditioner::Amg,
                 ..
             }
         )
@@ -274,7 +288,10 @@ impl LinearSolver {
                     Preconditioner::Jacobi => self.setup_jacobi(a),
                     Preconditioner::Ilu0 => self.setup_ilu0(a, 1),
                     Preconditioner::BlockIlu0 { blocks } => self.setup_ilu0(a, blocks),
-                    Preconditioner::Amg => self.amg.setup(a),
+                    Preconditioner::Amg => {
+                        self.amg.setup(a);
+                        self.setup_ilu0(a, AMG_SMOOTHER_BLOCKS);
+                    }
                 }
                 self.bicgstab(a, b, x, preconditioner, tolerance, max_iterations)
             }
@@ -393,8 +410,38 @@ impl LinearSolver {
             }
             Preconditioner::Ilu0 => self.ilu_solve(1, rhs, z),
             Preconditioner::BlockIlu0 { blocks } => self.ilu_solve(blocks, rhs, z),
-            Preconditioner::Amg => self.amg.apply(a, rhs, z),
+            Preconditioner::Amg => self.amg_cycle(a, rhs, z),
         }
+    }
+
+    /// z = M⁻¹ r for [`Preconditioner::Amg`]: the multigrid's coarse levels around block
+    /// ILU(0) as the finest level's smoother (see the module comment), from z = 0:
+    /// z = S r; z += P V(R (r − A z)); z += S (r − A z), S the factor's triangular solves.
+    fn amg_cycle(&mut self, a: &Csr, rhs: &[f64], z: &mut [f64]) {
+        let [mut res, mut dz] = std::mem::take(&mut self.amg_work);
+        res.resize(a.n, 0.0);
+        dz.resize(a.n, 0.0);
+        let residual = |res: &mut Vec<f64>, z: &[f64]| {
+            a.mul(z, res);
+            res.par_iter_mut()
+                .zip(rhs.par_iter())
+                .with_min_len(VECTOR_TASK)
+                .for_each(|(r, b)| *r = b - *r);
+        };
+        let add = |z: &mut [f64], dz: &[f64]| {
+            z.par_iter_mut()
+                .zip(dz.par_iter())
+                .with_min_len(VECTOR_TASK)
+                .for_each(|(z, d)| *z += d);
+        };
+        self.ilu_solve(AMG_SMOOTHER_BLOCKS, rhs, z);
+        residual(&mut res, z);
+        self.amg.coarse_correction(a, &res, &mut dz);
+        add(z, &dz);
+        residual(&mut res, z);
+        self.ilu_solve(AMG_SMOOTHER_BLOCKS, &res, &mut dz);
+        add(z, &dz);
+        self.amg_work = [res, dz];
     }
 
     /// z = (LU)⁻¹ r with the factor of [`Self::setup_ilu0`], block by block (in parallel from
