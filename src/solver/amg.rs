@@ -251,18 +251,7 @@ impl Amg {
             &nb,
             &mut nx,
         );
-        let p = &lev.p;
-        out.par_iter_mut()
-            .enumerate()
-            .with_min_len(512)
-            .for_each(|(i, o)| {
-                let (c, v) = p.row(i);
-                *o = c
-                    .iter()
-                    .zip(v)
-                    .map(|(&j, &v)| v * nx[j as usize])
-                    .sum::<f64>();
-            });
+        prolong(&lev.p, &nx, out, false);
         rest[0].b = nb;
         rest[0].x = nx;
     }
@@ -314,22 +303,26 @@ fn cycle(
     let mut nx = std::mem::take(&mut rest[0].x);
     lev.r.mul(res, &mut nb);
     cycle(rest, mats, coarse, l + 1, &mats[l + 1], &nb, &mut nx);
-    // x += P x_c
-    let p = &lev.p;
+    prolong(&lev.p, &nx, x, true);
+    rest[0].b = nb;
+    rest[0].x = nx;
+    sweep(a, &lev.inv_diag, b, x, &mut lev.old, true, true);
+}
+
+/// x = P x_c, or x += P x_c when `add`.
+fn prolong(p: &Csr, xc: &[f64], x: &mut [f64], add: bool) {
     x.par_iter_mut()
         .enumerate()
         .with_min_len(512)
         .for_each(|(i, xi)| {
             let (c, v) = p.row(i);
-            *xi += c
+            let s = c
                 .iter()
                 .zip(v)
-                .map(|(&j, &v)| v * nx[j as usize])
+                .map(|(&j, &v)| v * xc[j as usize])
                 .sum::<f64>();
+            *xi = if add { *xi + s } else { s };
         });
-    rest[0].b = nb;
-    rest[0].x = nx;
-    sweep(a, &lev.inv_diag, b, x, &mut lev.old, true, true);
 }
 
 /// Rows per Gauss–Seidel chunk of an n-row level: a function of n only.
