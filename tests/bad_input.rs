@@ -247,5 +247,22 @@ fn bad_checkpoints_and_run_options_are_refused() {
         2,
         &["--rate", "≥ 0"],
     );
+    // the subscriber waits of `node` and `replay --ros2`: finite and ≥ 0 (refused before any
+    // DDS starts, so no namespace is needed)
+    for v in ["nan", "inf", "-1", "x"] {
+        for flag in ["--wait-timeout", "--wait-settle"] {
+            let opt = format!("{flag}={v}");
+            refused(
+                &["node", "cases/hydrostatic.toml", &opt],
+                2,
+                &[flag, "finite number of seconds ≥ 0"],
+            );
+            refused(
+                &["replay", "none.mcap", "--ros2", &opt],
+                2,
+                &[flag, "finite number of seconds ≥ 0"],
+            );
+        }
+    }
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -330,18 +330,20 @@ impl RosPublisher {
 
     /// Waits until `n` subscriptions have matched each of the reliable topics a consumer of
     /// the history needs (`/clock`, `isph/status`, `isph/pressure`, `isph/wave_gauges`; 0: no
-    /// wait), at most `timeout`. Volatile samples published before a match are not delivered,
-    /// so this is how a subscriber started at the same time misses nothing.
-    pub fn wait_for_subscribers(&self, n: usize, timeout: Duration) -> Result<(), Ros2Error> {
-        self.wait_for_subscribers_or_signal(n, timeout, None)
-    }
-
-    /// As [`Self::wait_for_subscribers`], giving up with [`Ros2Error::Interrupted`] as soon as
-    /// `signal` (the flag of [`crate::signals::stop_on_signals`]) is set.
-    pub fn wait_for_subscribers_or_signal(
+    /// wait), at most `timeout`, then `settle` more; gives up with [`Ros2Error::Interrupted`]
+    /// as soon as `signal` (the flag of [`crate::signals::stop_on_signals`]) is set.
+    ///
+    /// Volatile samples published before a match are not delivered, so this is how a
+    /// subscriber started at the same time misses nothing. A match is one-sided: we see the
+    /// subscriber when its announcement reaches us, and it sees us, and keeps what we send,
+    /// only when ours reaches it. If ours went out before it listened, it comes again with
+    /// the discovery writers' next heartbeat (once a second in RustDDS), so a subscriber we
+    /// matched can still drop the first messages for about a second: `settle` covers that.
+    pub fn wait_for_subscribers(
         &self,
         n: usize,
         timeout: Duration,
+        settle: Duration,
         signal: Option<&AtomicUsize>,
     ) -> Result<(), Ros2Error> {
         if n == 0 {
@@ -349,12 +351,15 @@ impl RosPublisher {
         }
         let node = &self.node.node;
         let start = Instant::now();
-        loop {
-            if let Some(sig) = signal
+        let interrupted = || {
+            signal
                 .map(|s| s.load(Ordering::Relaxed))
                 .filter(|&s| s != 0)
-            {
-                return Err(Ros2Error::Interrupted(sig));
+                .map(Ros2Error::Interrupted)
+        };
+        loop {
+            if let Some(e) = interrupted() {
+                return Err(e);
             }
             let counts = [
                 (TOPIC_CLOCK, self.clock.get_subscription_count(node)),
@@ -369,10 +374,11 @@ impl RosPublisher {
                 .expect("four topics");
             if have >= n {
                 eprintln!(
-                    "{n} subscriber(s) matched on /clock, status, pressure and wave_gauges after {:.2} s",
-                    start.elapsed().as_secs_f64()
+                    "{n} subscriber(s) matched on /clock, status, pressure and wave_gauges after {:.2} s; publishing in {:.2} s",
+                    start.elapsed().as_secs_f64(),
+                    settle.as_secs_f64()
                 );
-                return Ok(());
+                break;
             }
             if start.elapsed() >= timeout {
                 return Err(Ros2Error::NoSubscribers {
@@ -384,6 +390,16 @@ impl RosPublisher {
             }
             std::thread::sleep(Duration::from_millis(20));
         }
+        let settled = Instant::now() + settle;
+        while Instant::now() < settled {
+            if let Some(e) = interrupted() {
+                return Err(e);
+            }
+            std::thread::sleep(
+                Duration::from_millis(20).min(settled.saturating_duration_since(Instant::now())),
+            );
+        }
+        Ok(())
     }
 
     /// Publishes a last status (after an early stop: the last step's, with the final count of

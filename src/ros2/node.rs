@@ -31,7 +31,7 @@ use crate::wavemaker::Hold;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
@@ -100,13 +100,8 @@ pub struct NodeArgs {
     #[arg(long, default_value_t = 1, value_name = "N",
           value_parser = clap::value_parser!(u64).range(1..))]
     pub particles_every: u64,
-    /// Before the first step, wait for this many subscribers on each of /clock, isph/status,
-    /// isph/pressure and isph/wave_gauges.
-    #[arg(long, default_value_t = 0, value_name = "N")]
-    pub wait_subscribers: usize,
-    /// How long to wait for them, s.
-    #[arg(long, default_value_t = 30.0, value_name = "S")]
-    pub wait_timeout: f64,
+    #[command(flatten)]
+    pub wait: SubscriberWait,
     /// Also record every topic to this MCAP file (as `run --record`).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
@@ -132,23 +127,58 @@ pub struct ReplayPublish {
     /// Namespace of the replaying node.
     #[arg(long = "ros2-namespace", default_value = "/")]
     pub namespace: String,
+    #[command(flatten)]
+    pub wait: SubscriberWait,
+}
+
+/// `--wait-subscribers`: hold the first message until subscribers are there.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct SubscriberWait {
     /// Before the first message, wait for this many subscribers on each of /clock,
     /// isph/status, isph/pressure and isph/wave_gauges.
-    #[arg(long, default_value_t = 0, value_name = "N")]
-    pub wait_subscribers: usize,
+    #[arg(long = "wait-subscribers", default_value_t = 0, value_name = "N")]
+    pub subscribers: usize,
     /// How long to wait for them, s.
-    #[arg(long, default_value_t = 30.0, value_name = "S")]
-    pub wait_timeout: f64,
+    #[arg(long = "wait-timeout", default_value_t = 30.0, value_name = "S",
+          value_parser = wall_seconds)]
+    pub timeout: f64,
+    /// After they matched, wait this long more, s: a subscriber may see us only at the next
+    /// discovery resend (once a second), and drops what we sent before that.
+    #[arg(long = "wait-settle", default_value_t = DEFAULT_SETTLE, value_name = "S",
+          value_parser = wall_seconds)]
+    pub settle: f64,
 }
+
+impl SubscriberWait {
+    /// Waits on `p` as asked, giving up when `signal` is set.
+    pub fn on(&self, p: &RosPublisher, signal: Option<&AtomicUsize>) -> Result<(), Ros2Error> {
+        let secs = |s: f64| Duration::try_from_secs_f64(s).unwrap_or(Duration::ZERO);
+        p.wait_for_subscribers(
+            self.subscribers,
+            secs(self.timeout),
+            secs(self.settle),
+            signal,
+        )
+    }
+}
+
+/// A wall-clock duration option: a finite number of seconds ≥ 0.
+fn wall_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!("{s}: must be a finite number of seconds ≥ 0")),
+    }
+}
+
+/// Default `--wait-settle`, s: one resend period of RustDDS's discovery writers (1 s) and half
+/// of one more.
+pub const DEFAULT_SETTLE: f64 = 1.5;
 
 impl ReplayPublish {
     /// The publishing sink, once its subscribers (if asked) are there.
     pub fn publisher(&self) -> Result<RosPublisher, Ros2Error> {
         let p = RosPublisher::new(RosNode::new(&self.name, &self.namespace)?)?;
-        p.wait_for_subscribers(
-            self.wait_subscribers,
-            Duration::from_secs_f64(self.wait_timeout.max(0.0)),
-        )?;
+        self.wait.on(&p, None)?;
         Ok(p)
     }
 }
@@ -418,12 +448,8 @@ fn run(args: &NodeArgs, out: &mut Outputs) -> RunResult {
             Err(e) => return fail(NodeError::Shm(e)),
         }
     }
-    publisher
-        .wait_for_subscribers_or_signal(
-            args.wait_subscribers,
-            Duration::from_secs_f64(args.wait_timeout.max(0.0)),
-            Some(&signal),
-        )
+    args.wait
+        .on(&publisher, Some(&signal))
         .map_err(|e| (e.into(), 0))?;
     eprintln!(
         "{}: stepping to t = {end} s, mode {:?}, piston from {:?}",
