@@ -311,10 +311,15 @@ def collect():
         old = earlier.get((case, label, cfl))
         if not os.path.exists(sj) and old is not None:
             # measured by an earlier `run`; its run directory is not here
-            row.update(status="ran (earlier: from ladder.csv)", fluid=int(old["fluid"]),
+            was = old.get("status") or "ran"
+            was = "ran" if was.startswith("ran") else was
+            row.update(status=f"{was} (earlier: from ladder.csv)", fluid=int(old["fluid"]),
                        total=int(old["total"]), steps=int(old["steps"]),
-                       wall=float(old["wall_s"]), pps=float(old["pps"]), sim_t=end_time(case),
-                       err={k: float(old[f"err{i + 1}"]) for i, k in enumerate(KEYS[case])})
+                       wall=float(old["wall_s"]), pps=float(old["pps"]),
+                       sim_t=float(old.get("sim_t") or end_time(case)),
+                       pc=old.get("preconditioner") or "not recorded",
+                       err={k: float(old[f"err{i + 1}"]) if old[f"err{i + 1}"] else None
+                            for i, k in enumerate(KEYS[case])})
         elif os.path.exists(sj):
             with open(sj) as f:
                 sm = json.load(f)
@@ -322,7 +327,8 @@ def collect():
                        f"stopped at t = {sm['simulated_time']:.2f} s: " + str(sm["error"]),
                        fluid=sm["particles"]["fluid"], total=sm["particles"]["total"],
                        steps=sm["steps"], wall=sm["wall_time"],
-                       pps=sm["particle_steps_per_second"], sim_t=sm["simulated_time"])
+                       pps=sm["particle_steps_per_second"], sim_t=sm["simulated_time"],
+                       pc=preconditioner(sm))
             try:
                 # a run stopped by an error has no errors to give: its sensors end early
                 # (a run-up that never came reads as -100 %)
@@ -336,6 +342,15 @@ def collect():
             row["status"] = "not run"
         rows.append(row)
     return rows
+
+
+def preconditioner(sm):
+    """The preconditioner a run's solves used (summary.json `solver.preconditioner`, which
+    says what `auto` chose; `{"block_ilu0": {"blocks": 2}}` or `"amg"`), as a name."""
+    pc = sm["solver"].get("preconditioner", "not recorded")
+    if pc is None:
+        return "none (LU)"
+    return next(iter(pc)) if isinstance(pc, dict) else pc
 
 
 def fmt(v, d=3):
@@ -367,8 +382,9 @@ def cmd_report(_args):
     for case in LADDERS:
         lines += [f"## {case}", "",
                   "| spacing | CFL | particles (fluid / total) | steps | wall time s | "
-                  "× real time | particle-steps/s | " + " | ".join(heads[case]) + " | status |",
-                  "|" + "---|" * (8 + len(heads[case]))]
+                  "× real time | particle-steps/s | " + " | ".join(heads[case])
+                  + " | preconditioner | status |",
+                  "|" + "---|" * (9 + len(heads[case]))]
         for r in rows:
             if r["case"] != case:
                 continue
@@ -378,14 +394,14 @@ def cmd_report(_args):
                 lines.append(f"| {r['spacing']} | {r['cfl']} | {r['fluid']} / {r['total']} | "
                              f"{r['steps']} | {r['wall']:.1f} | {r['sim_t'] / r['wall']:.3g} | "
                              f"{r['pps']:.3g} | "
-                             + " | ".join(errs) + f" | {r['status']} |")
+                             + " | ".join(errs) + f" | {r['pc']} | {r['status']} |")
                 csv_rows.append([case, r["spacing"], r["cfl"], r["fluid"], r["total"],
                                  r["steps"], r["wall"], r["pps"]]
-                                + [e.get(k) for k in keys[case]])
+                                + [e.get(k) for k in keys[case]] + [r["pc"], r["sim_t"], r["status"]])
             else:
                 est = extrapolate(rows, r)
                 lines.append(f"| {r['spacing']} | {r['cfl']} | | | | | | " + " | " * len(heads[case])
-                             + f"{r['status']}{est} |")
+                             + f" | {r['status']}{est} |")
         lines.append("")
     os.makedirs(RESULTS, exist_ok=True)
     with open(os.path.join(RESULTS, "ladder.md"), "w") as f:
@@ -393,7 +409,7 @@ def cmd_report(_args):
     with open(os.path.join(RESULTS, "ladder.csv"), "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["case", "spacing", "cfl", "fluid", "total", "steps", "wall_s", "pps",
-                    "err1", "err2", "err3", "err4"])
+                    "err1", "err2", "err3", "err4", "preconditioner", "sim_t", "status"])
         w.writerows(csv_rows)
     print("\n".join(lines))
     plot(rows)
@@ -583,7 +599,7 @@ def cmd_gamma(args):
 
 
 # each command's flags and how many values each takes
-FLAGS = {"run": {"--only": 1, "--budget": 1, "--queue": 1}, "report": {}, "tolerance": {},
+FLAGS = {"run": {"--only": 1, "--budget": 1, "--queue": 1, "--again": 0}, "report": {}, "tolerance": {},
          "gamma": {"--big": 0, "--report": 0}}
 
 
