@@ -143,6 +143,20 @@ fn main() -> ExitCode {
                     ps.count(Kind::Wall),
                     ps.count(Kind::Dummy)
                 );
+                if let case::LinearSolverChoice::Bicgstab {
+                    preconditioner: auto @ case::Preconditioner::Auto { amg_from, .. },
+                    ..
+                } = sim.scene().solver
+                {
+                    let rows = ps.len();
+                    let taken = match auto.for_rows(rows) {
+                        case::Preconditioner::Amg => "AMG",
+                        _ => "block ILU(0)",
+                    };
+                    println!(
+                        "# preconditioner: auto takes {taken} for {rows} rows (AMG from {amg_from})"
+                    );
+                }
                 println!("# stages of a step:");
                 for s in sim.stage_names() {
                     println!("#   {s}");

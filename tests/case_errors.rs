@@ -294,7 +294,8 @@ fn reference_problems() {
 fn method_specific_keys_are_denied() {
     let e = err(MINIMAL, &["solver.method=lu", "solver.tolerance=1e-6"]);
     assert_problem(&e, "solver.tolerance", &["absent", "bicgstab"]);
-    // blocks belong to block ILU(0) only, and are counted from 2
+    // blocks belong to block ILU(0) (and auto, which uses it for small systems) only, and are
+    // counted from 2
     let e = err(
         MINIMAL,
         &["solver.preconditioner=\"ilu0\"", "solver.blocks=4"],
@@ -327,10 +328,40 @@ fn method_specific_keys_are_denied() {
     assert!(matches!(
         s.solver,
         LinearSolverChoice::Bicgstab {
+            preconditioner: Preconditioner::Auto {
+                amg_from: defaults::AMG_FROM,
+                blocks: 3
+            },
+            ..
+        }
+    ));
+    let s = ok(
+        MINIMAL,
+        &["solver.preconditioner=\"block_ilu0\"", "solver.blocks=3"],
+    );
+    assert!(matches!(
+        s.solver,
+        LinearSolverChoice::Bicgstab {
             preconditioner: Preconditioner::BlockIlu0 { blocks: 3 },
             ..
         }
     ));
+    // auto: block ILU(0) below AMG_FROM rows, AMG from there
+    let s = ok(MINIMAL, &["solver.preconditioner=\"auto\""]);
+    let LinearSolverChoice::Bicgstab { preconditioner, .. } = s.solver else {
+        panic!("{:?}", s.solver)
+    };
+    assert_eq!(
+        preconditioner.for_rows(defaults::AMG_FROM - 1),
+        Preconditioner::BlockIlu0 {
+            blocks: defaults::BLOCKS
+        }
+    );
+    assert_eq!(
+        preconditioner.for_rows(defaults::AMG_FROM),
+        Preconditioner::Amg
+    );
+    assert_eq!(Preconditioner::Amg.for_rows(10), Preconditioner::Amg);
     let e = err(
         MINIMAL,
         &[
@@ -427,7 +458,10 @@ fn defaults_fill_a_minimal_case() {
     assert!(matches!(
         s.solver,
         LinearSolverChoice::Bicgstab {
-            preconditioner: Preconditioner::BlockIlu0 { blocks: 2 },
+            preconditioner: Preconditioner::Auto {
+                amg_from: 40_000,
+                blocks: 2
+            },
             max_iterations: 1000,
             ..
         }

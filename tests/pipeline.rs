@@ -132,6 +132,13 @@ fn run_command_writes_csv_summary_and_plots() {
     assert_eq!(summary["steps"].as_u64().unwrap() as usize, rows.len());
     assert!(summary["stages"].as_array().unwrap().len() >= 8);
     assert!(summary["particles"]["fluid"].as_u64().unwrap() == 1800);
+    // the default `auto` took block ILU(0) for this small tank, and says so
+    assert_eq!(
+        summary["solver"]["preconditioner"],
+        serde_json::json!({"block_ilu0": {"blocks": 2}}),
+        "{}",
+        summary["solver"]
+    );
     for f in ["p_bottom.png", "snapshot_0.025s.png"] {
         let bytes = std::fs::read(out.join(f)).unwrap();
         assert_eq!(&bytes[1..4], b"PNG", "{f}");
@@ -152,6 +159,35 @@ fn run_command_writes_csv_summary_and_plots() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("fluid.density"));
     assert!(!out.join("bad").exists());
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `isph-r check` says what the default `auto` preconditioner takes for the case's size:
+/// block ILU(0) for the shipped hydrostatic tank (2 650 particles), AMG once the spacing gives
+/// it 40 000 or more.
+#[test]
+fn check_says_which_preconditioner_auto_takes() {
+    let check = |sets: &[&str]| {
+        let mut args = vec!["check", "cases/hydrostatic.toml"];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_isph-r"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let out = String::from_utf8(o.stdout).unwrap();
+        out.lines()
+            .find(|l| l.starts_with("# preconditioner:"))
+            .unwrap_or_else(|| panic!("no preconditioner line in\n{out}"))
+            .to_string()
+    };
+    assert_eq!(
+        check(&[]),
+        "# preconditioner: auto takes block ILU(0) for 2650 rows (AMG from 40000)"
+    );
+    let fine = check(&["particles.spacing=0.002"]);
+    assert!(fine.contains("auto takes AMG for "), "{fine}");
 }
 
 #[test]
@@ -245,7 +281,7 @@ fn flume_to_1_5_s(sets: &[&str], threads: usize) -> (String, f64, f64, Vec<f64>)
         })
 }
 
-/// Block ILU(0) (`solver.preconditioner = "block_ilu0"`, the default) is a preconditioner,
+/// Block ILU(0) (`solver.preconditioner = "block_ilu0"`, what the default `auto` uses below 40 000 particles) is a preconditioner,
 /// not a change of the equations: the solitary flume makes the same wave with it as with ILU(0), to the
 /// solver's tolerance, on one thread and on two, with a few more iterations, and its stage is
 /// named for it.

@@ -60,8 +60,9 @@
 //!
 //! [solver]                       # optional
 //! method = "bicgstab"            # "bicgstab" | "lu", default bicgstab
-//! preconditioner = "block_ilu0"  # bicgstab only: "jacobi" | "ilu0" | "block_ilu0" | "amg", default block_ilu0
-//! blocks = 2                     # block_ilu0 only: diagonal blocks, integer in [2, 1024], default 2
+//! preconditioner = "auto"        # bicgstab only: "jacobi" | "ilu0" | "block_ilu0" | "amg" | "auto", default auto
+//!                                # (auto: block_ilu0 below 40 000 particles, amg from there)
+//! blocks = 2                     # block_ilu0 and auto only: diagonal blocks, integer in [2, 1024], default 2
 //! tolerance = 1e-8               # bicgstab only: relative residual, in (0, 1), default 1e-8
 //! max_iterations = 1000          # bicgstab only: integer >= 1, default 1000
 //! # (for method = "lu" the bicgstab-only keys are an error)
@@ -267,6 +268,8 @@ pub enum RawPreconditioner {
     BlockIlu0,
     /// Smoothed aggregation algebraic multigrid (src/solver/amg.rs).
     Amg,
+    /// block_ilu0 for small systems, amg for large (validate.rs `defaults::AMG_FROM`).
+    Auto,
 }
 
 /// `[solver]`. The method has a default, so this is a struct with an optional `method`;
@@ -281,7 +284,7 @@ pub struct RawSolver {
     pub tolerance: Option<f64>,
     /// bicgstab only.
     pub max_iterations: Option<i64>,
-    /// block_ilu0 only.
+    /// block_ilu0 and auto only.
     pub blocks: Option<i64>,
 }
 

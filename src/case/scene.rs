@@ -225,6 +225,25 @@ pub enum Preconditioner {
     /// matrix: its coarse levels around two-block ILU(0) smoothing of the finest level
     /// (src/solver/linear.rs).
     Amg,
+    /// Block ILU(0) (`blocks` blocks) for a system of fewer than `amg_from` rows, AMG from
+    /// there: chosen for each solve from its size alone, so that a resumed run chooses as the
+    /// first did.
+    Auto {
+        amg_from: usize,
+        blocks: usize,
+    },
+}
+
+impl Preconditioner {
+    /// The preconditioner a system of `rows` unknowns is solved with: `self`, or the choice
+    /// of [`Preconditioner::Auto`].
+    pub fn for_rows(self, rows: usize) -> Self {
+        match self {
+            Preconditioner::Auto { amg_from, .. } if rows >= amg_from => Preconditioner::Amg,
+            Preconditioner::Auto { blocks, .. } => Preconditioner::BlockIlu0 { blocks },
+            p => p,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]

@@ -16,6 +16,7 @@ use std::path::Path;
 /// Defaults marked *provisional* are numerical tunables: the solver's convergence and
 /// validation runs will measure them and may change them.
 pub mod defaults {
+    use crate::case::raw::RawPreconditioner;
     use crate::case::scene::{
         CentreTerm, FreeSurfaceMethod, Interpolation, KernelKind, LinearSolverChoice,
         Preconditioner,
@@ -112,11 +113,23 @@ pub mod defaults {
         sparse_count: FS_SPARSE_COUNT,
     };
 
-    /// `solver.preconditioner`. Provisional: ILU(0) usually halves BiCGSTAB iterations.
-    /// Block ILU(0): on two threads 3–30 % faster a step than ILU(0) from 5k to 200k
-    /// particles (README, Speed), though 5–27 % slower on one.
-    pub const PRECONDITIONER: Preconditioner = Preconditioner::BlockIlu0 { blocks: BLOCKS };
-    /// Diagonal blocks of `block_ilu0`: one per core of the 2-core machine it was measured on.
+    /// `solver.preconditioner`: `auto`, block ILU(0) below [`AMG_FROM`] rows and AMG from
+    /// there (README, Speed: AMG against block ILU(0)).
+    pub const PRECONDITIONER: Preconditioner = Preconditioner::Auto {
+        amg_from: AMG_FROM,
+        blocks: BLOCKS,
+    };
+    /// `solver.preconditioner` when `[solver]` is there without it: [`PRECONDITIONER`].
+    pub const RAW_PRECONDITIONER: RawPreconditioner = RawPreconditioner::Auto;
+    /// `preconditioner = "auto"`: AMG for systems of this many rows (one per particle) and
+    /// more, block ILU(0) below. Over the developed slope flow on two threads (2026-12-22,
+    /// `benches/results/amg_developed_flow.md`) block ILU(0)'s solve was 1.06× faster at
+    /// 37 522 particles and AMG's 1.36× at 72 594; the break-even interpolates to about
+    /// 41 000. (The step bench's first steps favour AMG from about 20 000.)
+    pub const AMG_FROM: usize = 40_000;
+    /// Diagonal blocks of `block_ilu0` (and of `auto` below [`AMG_FROM`]): one per core of
+    /// the 2-core machine it was measured on. Block ILU(0): on two threads 3–30 % faster a
+    /// step than ILU(0) from 5k to 200k particles (README, Speed), though 5–27 % slower on one.
     pub const BLOCKS: usize = 2;
     /// `solver.tolerance`, relative residual (dimensionless). Provisional.
     pub const TOLERANCE: f64 = 1e-8;
@@ -865,6 +878,7 @@ fn solver(c: &mut Checker, s: Option<&RawSolver>) -> Option<LinearSolverChoice> 
                 RawPreconditioner::Ilu0 => "\"ilu0\"",
                 RawPreconditioner::BlockIlu0 => "\"block_ilu0\"",
                 RawPreconditioner::Amg => "\"amg\"",
+                RawPreconditioner::Auto => "\"auto\"",
             });
             c.absent("solver.preconditioner", pre, why);
             c.absent("solver.tolerance", s.tolerance.map(num), why);
@@ -877,26 +891,31 @@ fn solver(c: &mut Checker, s: Option<&RawSolver>) -> Option<LinearSolverChoice> 
             clean.then_some(LinearSolverChoice::Lu)
         }
         RawSolverMethod::Bicgstab => {
-            let preconditioner = match s.preconditioner {
-                Some(RawPreconditioner::Jacobi) => Preconditioner::Jacobi,
-                Some(RawPreconditioner::Ilu0) => Preconditioner::Ilu0,
-                Some(RawPreconditioner::Amg) => Preconditioner::Amg,
-                None | Some(RawPreconditioner::BlockIlu0) => {
-                    let blocks = match s.blocks {
-                        Some(b) => c.int("solver.blocks", b, 2, Some(1024)),
-                        None => Some(d::BLOCKS),
-                    };
-                    Preconditioner::BlockIlu0 { blocks: blocks? }
-                }
-            };
-            if !matches!(preconditioner, Preconditioner::BlockIlu0 { .. }) && s.blocks.is_some() {
+            let raw = s.preconditioner.unwrap_or(d::RAW_PRECONDITIONER);
+            if !matches!(raw, RawPreconditioner::BlockIlu0 | RawPreconditioner::Auto)
+                && s.blocks.is_some()
+            {
                 c.absent(
                     "solver.blocks",
                     s.blocks,
-                    "a block_ilu0-only key; the preconditioner is not block_ilu0",
+                    "a key of block_ilu0 and auto only; the preconditioner is neither",
                 );
                 return None;
             }
+            let blocks = match s.blocks {
+                Some(b) => c.int("solver.blocks", b, 2, Some(1024)),
+                None => Some(d::BLOCKS),
+            };
+            let preconditioner = match raw {
+                RawPreconditioner::Jacobi => Preconditioner::Jacobi,
+                RawPreconditioner::Ilu0 => Preconditioner::Ilu0,
+                RawPreconditioner::Amg => Preconditioner::Amg,
+                RawPreconditioner::BlockIlu0 => Preconditioner::BlockIlu0 { blocks: blocks? },
+                RawPreconditioner::Auto => Preconditioner::Auto {
+                    amg_from: d::AMG_FROM,
+                    blocks: blocks?,
+                },
+            };
             let tolerance = c.real(
                 "solver.tolerance",
                 s.tolerance.unwrap_or(d::TOLERANCE),
@@ -1352,11 +1371,14 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
                 Preconditioner::Ilu0 => RawPreconditioner::Ilu0,
                 Preconditioner::BlockIlu0 { .. } => RawPreconditioner::BlockIlu0,
                 Preconditioner::Amg => RawPreconditioner::Amg,
+                Preconditioner::Auto { .. } => RawPreconditioner::Auto,
             }),
             tolerance: Some(tolerance),
             max_iterations: Some(max_iterations as i64),
             blocks: match preconditioner {
-                Preconditioner::BlockIlu0 { blocks } => Some(blocks as i64),
+                Preconditioner::BlockIlu0 { blocks } | Preconditioner::Auto { blocks, .. } => {
+                    Some(blocks as i64)
+                }
                 _ => None,
             },
         },

@@ -253,6 +253,12 @@ impl RunRecorder {
             particle_steps_per_second: total as f64 * s.steps as f64 / wall_time.max(1e-9),
             solver: SolverSummary {
                 method: format!("{:?}", scene.solver),
+                preconditioner: match scene.solver {
+                    case::LinearSolverChoice::Bicgstab { preconditioner, .. } => {
+                        Some(preconditioner.for_rows(total))
+                    }
+                    case::LinearSolverChoice::Lu => None,
+                },
                 mean_iterations: s.iterations_sum as f64 / s.steps.max(1) as f64,
                 max_iterations: s.iterations_max,
                 max_residual: s.residual_max,
@@ -330,6 +336,9 @@ pub struct Counts {
 #[derive(Debug, Clone, Serialize)]
 pub struct SolverSummary {
     pub method: String,
+    /// The preconditioner the solves used: `auto`'s choice for this many rows (one per
+    /// particle); none for the direct LU.
+    pub preconditioner: Option<case::Preconditioner>,
     pub mean_iterations: f64,
     pub max_iterations: usize,
     pub max_residual: f64,

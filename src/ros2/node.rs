@@ -449,7 +449,7 @@ fn run(args: &NodeArgs, out: &mut Outputs) -> RunResult {
         }
     }
     args.wait
-        .on(&publisher, Some(&signal))
+        .on(publisher, Some(&signal))
         .map_err(|e| (e.into(), 0))?;
     eprintln!(
         "{}: stepping to t = {end} s, mode {:?}, piston from {:?}",

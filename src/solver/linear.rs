@@ -239,7 +239,9 @@ impl LinearSolver {
         matches!(
             self.choice,
             LinearSolverChoice::Bicgstab {
-                preconditioner: Preconditioner::BlockIlu0 { .. } | Preconditioner::Amg,
+                preconditioner: Preconditioner::BlockIlu0 { .. }
+                    | Preconditioner::Amg
+                    | Preconditioner::Auto { .. },
                 ..
             }
         )
@@ -272,6 +274,10 @@ impl LinearSolver {
                 preconditioner: Preconditioner::Amg,
                 ..
             } => "BiCGSTAB + AMG (smoothed aggregation)",
+            LinearSolverChoice::Bicgstab {
+                preconditioner: Preconditioner::Auto { .. },
+                ..
+            } => "BiCGSTAB + auto (block ILU(0) for small systems, AMG for large)",
         }
     }
 
@@ -284,6 +290,7 @@ impl LinearSolver {
                 tolerance,
                 max_iterations,
             } => {
+                let preconditioner = preconditioner.for_rows(a.n);
                 match preconditioner {
                     Preconditioner::Jacobi => self.setup_jacobi(a),
                     Preconditioner::Ilu0 => self.setup_ilu0(a, 1),
@@ -292,6 +299,7 @@ impl LinearSolver {
                         self.amg.setup(a);
                         self.setup_ilu0(a, AMG_SMOOTHER_BLOCKS);
                     }
+                    Preconditioner::Auto { .. } => unreachable!("for_rows resolves auto"),
                 }
                 self.bicgstab(a, b, x, preconditioner, tolerance, max_iterations)
             }
@@ -411,6 +419,7 @@ impl LinearSolver {
             Preconditioner::Ilu0 => self.ilu_solve(1, rhs, z),
             Preconditioner::BlockIlu0 { blocks } => self.ilu_solve(blocks, rhs, z),
             Preconditioner::Amg => self.amg_cycle(a, rhs, z),
+            Preconditioner::Auto { .. } => unreachable!("for_rows resolves auto"),
         }
     }
 
@@ -1045,6 +1054,21 @@ mod tests {
                 st_whole.iterations,
                 st_jacobi.iterations
             );
+        }
+        // auto is block ILU(0) below its row count and AMG from it, the same bits as each
+        let amg = solve(Preconditioner::Amg, 2);
+        let block = solve(Preconditioner::BlockIlu0 { blocks: 3 }, 2);
+        assert_ne!(amg.0, block.0);
+        for (amg_from, want) in [(a.n, &amg), (a.n + 1, &block)] {
+            let (x, st) = solve(
+                Preconditioner::Auto {
+                    amg_from,
+                    blocks: 3,
+                },
+                2,
+            );
+            assert_eq!(&x, &want.0, "auto from {amg_from} rows, {} rows", a.n);
+            assert_eq!(st.iterations, want.1.iterations);
         }
         // the factor drops exactly the entries outside the diagonal blocks
         let mut blocked = LinearSolver::new(LinearSolverChoice::Lu);
