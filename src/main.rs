@@ -144,13 +144,13 @@ fn main() -> ExitCode {
                     ps.count(Kind::Dummy)
                 );
                 if let case::LinearSolverChoice::Bicgstab {
-                    preconditioner: auto @ case::Preconditioner::Auto { amg_from, .. },
+                    preconditioner: case::Preconditioner::Auto { amg_from, .. },
                     ..
                 } = sim.scene().solver
                 {
                     let rows = ps.len();
-                    let taken = match auto.for_rows(rows) {
-                        case::Preconditioner::Amg => "AMG",
+                    let taken = match sim.scene().solver.preconditioner_for(rows) {
+                        Some(case::Preconditioner::Amg) => "AMG",
                         _ => "block ILU(0)",
                     };
                     println!(

@@ -261,6 +261,19 @@ pub enum LinearSolverChoice {
     },
 }
 
+impl LinearSolverChoice {
+    /// The preconditioner the solves of a scene of `particles` particles use (one pressure
+    /// row per particle), `auto` resolved; none for the direct LU.
+    pub fn preconditioner_for(&self, particles: usize) -> Option<Preconditioner> {
+        match *self {
+            LinearSolverChoice::Bicgstab { preconditioner, .. } => {
+                Some(preconditioner.for_rows(particles))
+            }
+            LinearSolverChoice::Lu => None,
+        }
+    }
+}
+
 /// Optional physics. `None` means the effect is off and is not built into the pipeline.
 #[derive(Debug, Clone, Copy, Serialize, Default)]
 pub struct Effects {

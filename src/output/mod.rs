@@ -253,12 +253,7 @@ impl RunRecorder {
             particle_steps_per_second: total as f64 * s.steps as f64 / wall_time.max(1e-9),
             solver: SolverSummary {
                 method: format!("{:?}", scene.solver),
-                preconditioner: match scene.solver {
-                    case::LinearSolverChoice::Bicgstab { preconditioner, .. } => {
-                        Some(preconditioner.for_rows(total))
-                    }
-                    case::LinearSolverChoice::Lu => None,
-                },
+                preconditioner: scene.solver.preconditioner_for(total),
                 mean_iterations: s.iterations_sum as f64 / s.steps.max(1) as f64,
                 max_iterations: s.iterations_max,
                 max_residual: s.residual_max,
