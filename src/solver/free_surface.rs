@@ -29,12 +29,11 @@ use crate::particles::{Kind, Particles};
 use rayon::prelude::*;
 
 /// Marks which particles the free-surface test sees (`ws.visible`): every fluid particle, the
-/// wall particles with a fluid particle within 1.5Δx, and the dummies of those. Boundary
+/// wall particles that face water (see [`faces_water`]), and the dummies of those. Boundary
 /// particles far from any water (a side wall above the water line) stand for air, not for
 /// water; counting them would hide the surface particles that touch the wall.
 pub fn visibility(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
     let n = ps.len();
-    let reach = 1.2 * cfg.dx;
     let mut vis = std::mem::take(&mut ws.visible);
     vis.resize(n, false);
     vis.par_iter_mut().enumerate().for_each(|(i, v)| {
@@ -42,7 +41,12 @@ pub fn visibility(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
             Kind::Fluid => true,
             Kind::Wall => ws.nbr.of(i).iter().any(|&j| {
                 ps.kind[j as usize] == Kind::Fluid
-                    && norm(sub(ps.pos[j as usize], ps.pos[i])) < reach
+                    && faces_water(
+                        sub(ps.pos[j as usize], ps.pos[i]),
+                        ps.normal[i],
+                        cfg.gravity,
+                        cfg.dx,
+                    )
             }),
             Kind::Dummy => false,
         };
@@ -53,6 +57,43 @@ pub fn visibility(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
         }
     }
     ws.visible = vis;
+}
+
+/// Within this distance of a fluid particle a wall particle stands for water, Δx.
+const WATER_NEAR: f64 = 1.2;
+/// A wall particle also stands for water when a fluid particle is in front of it: at most
+/// this far along its inward normal, Δx, …
+const WATER_IN_FRONT: f64 = 2.0;
+/// … and at most this far across it, Δx.
+const WATER_ACROSS: f64 = 0.6;
+
+/// Whether a wall particle with outward normal `n` stands for water, given a fluid particle at
+/// `d` from it: within [`WATER_NEAR`]·Δx, or, for a wall that does not face down (gravity
+/// `g`), in front of it, within [`WATER_IN_FRONT`]·Δx along the inward normal and
+/// [`WATER_ACROSS`]·Δx across.
+///
+/// The near test alone keeps a side wall above the water line dry: its first dry particle is
+/// a full spacing above the top fluid particle beside it, ≈ 1.4Δx away. But it also made a
+/// wall dry wherever the water beside it thinned to a gap of a fraction of a spacing, which
+/// the disordered layer at a bed or at a piston decelerating at the end of its stroke does
+/// all the time (the lowest particle of a column 1.3–2.3Δx above the bed's wall particles,
+/// measured). The fluid particles beside that wall then saw an empty half-space, were taken
+/// for surface and given p = 0 inside the water, and the low pressure drew water in: the
+/// d/40 slope tank at CFL 0.4 collapsed so at the piston's foot (t = 2.94 s). A gap of a
+/// spacing in front of a bed or a side wall is no surface, so water straight in front counts
+/// up to 2Δx (the second fluid column's nominal distance); across, 0.6Δx keeps the dry wall
+/// above the water line as dry as the near test does. A wall that faces down (the 150°
+/// slope's overhang) keeps the near test alone: under it a gap is where the water's surface
+/// is, and counting the dry overhang above the still water line as water set still water
+/// moving at 0.29 m/s (measured).
+fn faces_water(d: [f64; 2], n: [f64; 2], g: [f64; 2], dx: f64) -> bool {
+    if norm(d) < WATER_NEAR * dx {
+        return true;
+    }
+    let faces_down = dot(n, g) < -1e-6 * norm(g);
+    let depth = -dot(d, n);
+    let across = (d[0] * n[1] - d[1] * n[0]).abs();
+    !faces_down && depth > 0.0 && depth < WATER_IN_FRONT * dx && across < WATER_ACROSS * dx
 }
 
 /// Fills `ws.alpha` with the kernel-sum density ratio of every particle over the particles
@@ -290,5 +331,60 @@ mod tests {
             &ps.free_surface[..2]
         );
         assert!(!ps.free_surface[centre], "the lattice's centre");
+    }
+
+    /// Still water lifted off the bed by 0.3Δx (its bottom row 0.8Δx above the bed surface,
+    /// 1.3Δx from the bed's wall particles, a gap the disordered layer at a bed opens all the
+    /// time): the bed still stands for water, so no bottom particle is taken for surface, and
+    /// the side walls above the water line stay dry, so the top row's end particles still are.
+    /// With the distance test alone the bed went dry and the whole bottom row was surface.
+    #[test]
+    fn water_a_fraction_of_a_spacing_off_the_bed_is_not_surface_there() {
+        let scene = crate::case::load(
+            std::path::Path::new("cases/hydrostatic.toml"),
+            &["particles.spacing = 0.05".into()],
+        )
+        .unwrap();
+        let cfg = Config::from_scene(&scene);
+        let mut ps = crate::geometry::build(&scene);
+        let dx = cfg.dx;
+        let fluid: Vec<usize> = ps.fluid().collect();
+        for &i in &fluid {
+            ps.pos[i][1] += 0.3 * dx;
+        }
+        let mut ws = Workspace::default();
+        ws.grid.build(&ps.pos, cfg.search_radius);
+        ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
+        visibility(&ps, &mut ws, &cfg);
+        density_ratio(&ps, &mut ws, &cfg);
+        identify(&mut ps, &mut ws, &cfg);
+        let y = |i: usize| ps.pos[i][1];
+        let bottom = fluid.iter().map(|&i| y(i)).fold(f64::INFINITY, f64::min);
+        let top = fluid
+            .iter()
+            .map(|&i| y(i))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let row = |at: f64| -> Vec<usize> {
+            fluid
+                .iter()
+                .copied()
+                .filter(|&i| (y(i) - at).abs() < 1e-9)
+                .collect()
+        };
+        let (low, high) = (row(bottom), row(top));
+        assert!(low.len() >= 10 && high.len() == low.len());
+        let flagged: Vec<[f64; 2]> = low
+            .iter()
+            .filter(|&&i| ps.free_surface[i])
+            .map(|&i| ps.pos[i])
+            .collect();
+        assert!(
+            flagged.is_empty(),
+            "bottom-row particles taken for surface: {flagged:?}"
+        );
+        assert!(
+            high.iter().all(|&i| ps.free_surface[i]),
+            "the top row, ends by the dry side walls included, is the surface"
+        );
     }
 }
