@@ -79,7 +79,8 @@ const WATER_ACROSS: f64 = 0.6;
 /// all the time (the lowest particle of a column 1.3–2.3Δx above the bed's wall particles,
 /// measured). The fluid particles beside that wall then saw an empty half-space, were taken
 /// for surface and given p = 0 inside the water, and the low pressure drew water in: the
-/// d/40 slope tank at CFL 0.4 collapsed so at the piston's foot (t = 2.94 s). A gap of a
+/// d/40 slope tank at CFL 0.4 collapsed so at the piston's foot (t = 2.94 s); METHOD.md §6
+/// lists the hazard ("never flag particles adjacent to walls from wall asymmetry"). A gap of a
 /// spacing in front of a bed or a side wall is no surface, so water straight in front counts
 /// up to 2Δx (the second fluid column's nominal distance); across, 0.6Δx keeps the dry wall
 /// above the water line as dry as the near test does. A wall that faces down (the 150°
