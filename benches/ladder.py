@@ -24,7 +24,9 @@ tabulates the runs already there without running anything.
 
 `run` goes through the rungs cheapest first and skips a run whose summary exists, so it can
 be stopped and resumed; it also skips a rung that the committed `ladder.csv` already holds
-(the run directories are not in git), unless `--again`; `--budget` stops starting new runs
+(the run directories are not in git), unless `--again`, which also re-measures a run whose
+summary is older than the binary (moving its directory to `<dir>.prev`; a run the binary
+made is kept, so `--again` resumes too); `--budget` stops starting new runs
 after that many seconds. `report` writes `benches/results/ladder.md`,
 `benches/results/ladder.csv` and, when matplotlib is importable, `benches/results/ladder.png`
 (error against wall time, log-log), from the run directories and, for a rung that has none,
@@ -47,6 +49,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -151,7 +154,11 @@ def cmd_run(args):
         if only and case != only:
             continue
         out = run_dir(case, label, cfl)
-        if os.path.exists(os.path.join(out, "summary.json")):
+        summary = os.path.join(out, "summary.json")
+        # --again re-measures a run made by an older binary; one this binary made is kept,
+        # so an interrupted --again ladder resumes where it stopped
+        stale = os.path.exists(summary) and os.path.getmtime(summary) < os.path.getmtime(BIN)
+        if os.path.exists(summary) and not (again and stale):
             continue
         if (case, label, cfl) in earlier:
             continue
@@ -160,6 +167,12 @@ def cmd_run(args):
             print(f"budget would be exceeded: not started {case} {label} cfl {cfl} (est. {cost:.0f} s unloaded)",
                   flush=True)
             continue
+        if os.path.exists(summary):
+            prev = out + ".prev"
+            if os.path.exists(prev):
+                shutil.rmtree(prev)
+            os.rename(out, prev)
+            print(f"  the run of an older binary moved to {prev}", flush=True)
         sets = rung_sets(case, dx, cfl)
         print(f"{time.strftime('%H:%M:%S')} {case} {label} cfl {cfl} (est. {cost:.0f} s)", flush=True)
         r = run_case(case, out, sets)
