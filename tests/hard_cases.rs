@@ -197,8 +197,8 @@ fn fast_piston_at_half_the_celerity_stays_finite_and_contained() {
 /// front of them stand for water in the free-surface test: while the piston first draws back
 /// (t = 0.63–0.78 s) the energy rises to 1.9e-3 of ρgΣVy above the work put in. It passed
 /// before (3.7e-4) because the first column of water, 0.6–0.8Δx from the retreating face, was
-/// then taken for surface and the face's pressure dropped from ≈ 2 kPa to 0–400 Pa for a
-/// few steps, which took the energy out.
+/// then taken for surface and the pressure at the face's foot swung between 43 Pa and
+/// 12.8 kPa for eight steps, and the excess fell to −2.2e-3.
 #[test]
 #[ignore = "known failure: energy 1.9e-3 of the potential energy above the work in while the piston first draws back (README, Hard cases)"]
 fn fast_piston_at_half_the_celerity_volume_and_energy() {
