@@ -39,15 +39,15 @@ pub fn visibility(ps: &Particles, ws: &mut Workspace, cfg: &Config) {
     vis.par_iter_mut().enumerate().for_each(|(i, v)| {
         *v = match ps.kind[i] {
             Kind::Fluid => true,
-            Kind::Wall => ws.nbr.of(i).iter().any(|&j| {
-                ps.kind[j as usize] == Kind::Fluid
-                    && faces_water(
-                        sub(ps.pos[j as usize], ps.pos[i]),
-                        ps.normal[i],
-                        cfg.gravity,
-                        cfg.dx,
-                    )
-            }),
+            Kind::Wall => {
+                let (n, g) = (ps.normal[i], cfg.gravity);
+                // a wall facing down (an overhang) takes no water in front of it, below
+                let front = dot(n, g) >= -1e-6 * norm(g);
+                ws.nbr.of(i).iter().any(|&j| {
+                    ps.kind[j as usize] == Kind::Fluid
+                        && faces_water(sub(ps.pos[j as usize], ps.pos[i]), n, front, cfg.dx)
+                })
+            }
             Kind::Dummy => false,
         };
     });
@@ -68,9 +68,9 @@ const WATER_IN_FRONT: f64 = 2.0;
 const WATER_ACROSS: f64 = 0.6;
 
 /// Whether a wall particle with outward normal `n` stands for water, given a fluid particle at
-/// `d` from it: within [`WATER_NEAR`]·Δx, or, for a wall that does not face down (gravity
-/// `g`), in front of it, within [`WATER_IN_FRONT`]·Δx along the inward normal and
-/// [`WATER_ACROSS`]·Δx across.
+/// `d` from it: within [`WATER_NEAR`]·Δx, or, when `front` (the wall does not face down), in
+/// front of it, within [`WATER_IN_FRONT`]·Δx along the inward normal and [`WATER_ACROSS`]·Δx
+/// across.
 ///
 /// The near test alone keeps a side wall above the water line dry: its first dry particle is
 /// a full spacing above the top fluid particle beside it, ≈ 1.4Δx away. But it also made a
@@ -87,14 +87,13 @@ const WATER_ACROSS: f64 = 0.6;
 /// slope's overhang) keeps the near test alone: under it a gap is where the water's surface
 /// is, and counting the dry overhang above the still water line as water set still water
 /// moving at 0.29 m/s (measured).
-fn faces_water(d: [f64; 2], n: [f64; 2], g: [f64; 2], dx: f64) -> bool {
+fn faces_water(d: [f64; 2], n: [f64; 2], front: bool, dx: f64) -> bool {
     if norm(d) < WATER_NEAR * dx {
         return true;
     }
-    let faces_down = dot(n, g) < -1e-6 * norm(g);
     let depth = -dot(d, n);
     let across = (d[0] * n[1] - d[1] * n[0]).abs();
-    !faces_down && depth > 0.0 && depth < WATER_IN_FRONT * dx && across < WATER_ACROSS * dx
+    front && depth > 0.0 && depth < WATER_IN_FRONT * dx && across < WATER_ACROSS * dx
 }
 
 /// Fills `ws.alpha` with the kernel-sum density ratio of every particle over the particles
