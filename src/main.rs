@@ -150,7 +150,7 @@ fn main() -> ExitCode {
                 {
                     let rows = ps.len();
                     let taken = match sim.scene().solver.preconditioner_for(rows) {
-                        Some(case::Preconditioner::Amg) => "AMG",
+                        Some(case::AppliedPreconditioner::Amg) => "AMG",
                         _ => "block ILU(0)",
                     };
                     println!(

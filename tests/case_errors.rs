@@ -1,8 +1,8 @@
 //! Case files: every bad case gives a problem at the right path, every shipped case loads.
 
 use isph_r::case::{
-    CaseError, FreeSurfaceMethod, LinearSolverChoice, Preconditioner, Scene, SensorKind, defaults,
-    from_str, load, resolved_toml,
+    AppliedPreconditioner, CaseError, FreeSurfaceMethod, LinearSolverChoice, Preconditioner, Scene,
+    SensorKind, defaults, from_str, load, resolved_toml,
 };
 use std::path::Path;
 
@@ -353,15 +353,15 @@ fn method_specific_keys_are_denied() {
     };
     assert_eq!(
         preconditioner.for_rows(defaults::AMG_FROM - 1),
-        Preconditioner::BlockIlu0 {
+        AppliedPreconditioner::BlockIlu0 {
             blocks: defaults::BLOCKS
         }
     );
     assert_eq!(
         preconditioner.for_rows(defaults::AMG_FROM),
-        Preconditioner::Amg
+        AppliedPreconditioner::Amg
     );
-    assert_eq!(Preconditioner::Amg.for_rows(10), Preconditioner::Amg);
+    assert_eq!(Preconditioner::Amg.for_rows(10), AppliedPreconditioner::Amg);
     let e = err(
         MINIMAL,
         &[

@@ -234,14 +234,28 @@ pub enum Preconditioner {
     },
 }
 
+/// A preconditioner as one solve applies it: a [`Preconditioner`] with `auto`'s choice made,
+/// so that code which applies it has no `auto` case to handle.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum AppliedPreconditioner {
+    Jacobi,
+    Ilu0,
+    BlockIlu0 { blocks: usize },
+    Amg,
+}
+
 impl Preconditioner {
     /// The preconditioner a system of `rows` unknowns is solved with: `self`, or the choice
     /// of [`Preconditioner::Auto`].
-    pub fn for_rows(self, rows: usize) -> Self {
+    pub fn for_rows(self, rows: usize) -> AppliedPreconditioner {
         match self {
-            Preconditioner::Auto { amg_from, .. } if rows >= amg_from => Preconditioner::Amg,
-            Preconditioner::Auto { blocks, .. } => Preconditioner::BlockIlu0 { blocks },
-            p => p,
+            Preconditioner::Jacobi => AppliedPreconditioner::Jacobi,
+            Preconditioner::Ilu0 => AppliedPreconditioner::Ilu0,
+            Preconditioner::BlockIlu0 { blocks } => AppliedPreconditioner::BlockIlu0 { blocks },
+            Preconditioner::Amg => AppliedPreconditioner::Amg,
+            Preconditioner::Auto { amg_from, .. } if rows >= amg_from => AppliedPreconditioner::Amg,
+            Preconditioner::Auto { blocks, .. } => AppliedPreconditioner::BlockIlu0 { blocks },
         }
     }
 }
@@ -264,7 +278,7 @@ pub enum LinearSolverChoice {
 impl LinearSolverChoice {
     /// The preconditioner the solves of a scene of `particles` particles use (one pressure
     /// row per particle), `auto` resolved; none for the direct LU.
-    pub fn preconditioner_for(&self, particles: usize) -> Option<Preconditioner> {
+    pub fn preconditioner_for(&self, particles: usize) -> Option<AppliedPreconditioner> {
         match *self {
             LinearSolverChoice::Bicgstab { preconditioner, .. } => {
                 Some(preconditioner.for_rows(particles))

@@ -333,7 +333,7 @@ pub struct SolverSummary {
     pub method: String,
     /// The preconditioner the solves used: `auto`'s choice for this many rows (one per
     /// particle); none for the direct LU.
-    pub preconditioner: Option<case::Preconditioner>,
+    pub preconditioner: Option<case::AppliedPreconditioner>,
     pub mean_iterations: f64,
     pub max_iterations: usize,
     pub max_residual: f64,

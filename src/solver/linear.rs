@@ -24,7 +24,7 @@
 //! the residual reached, never a silent bad answer.
 
 use super::amg::Amg;
-use crate::case::{LinearSolverChoice, Preconditioner};
+use crate::case::{AppliedPreconditioner, LinearSolverChoice, Preconditioner};
 use rayon::prelude::*;
 
 /// A sparse matrix in compressed-row form, columns sorted within each row: square for the
@@ -177,7 +177,8 @@ pub struct SolveError {
 /// The configured solver with its reusable workspace.
 pub struct LinearSolver {
     choice: LinearSolverChoice,
-    work: Vec<Vec<f64>>,
+    /// BiCGSTAB's vectors r, r̂₀, p, v, s, t, z.
+    work: [Vec<f64>; 7],
     ilu: Csr,
     ilu_diag: Vec<usize>,
     /// The factor's values rounded to single precision, which the triangular solves read:
@@ -217,7 +218,7 @@ impl LinearSolver {
     pub fn new(choice: LinearSolverChoice) -> Self {
         Self {
             choice,
-            work: Vec::new(),
+            work: Default::default(),
             ilu: Csr::default(),
             ilu_diag: Vec::new(),
             ilu_val32: Vec::new(),
@@ -292,14 +293,13 @@ impl LinearSolver {
             } => {
                 let preconditioner = preconditioner.for_rows(a.n);
                 match preconditioner {
-                    Preconditioner::Jacobi => self.setup_jacobi(a),
-                    Preconditioner::Ilu0 => self.setup_ilu0(a, 1),
-                    Preconditioner::BlockIlu0 { blocks } => self.setup_ilu0(a, blocks),
-                    Preconditioner::Amg => {
+                    AppliedPreconditioner::Jacobi => self.setup_jacobi(a),
+                    AppliedPreconditioner::Ilu0 => self.setup_ilu0(a, 1),
+                    AppliedPreconditioner::BlockIlu0 { blocks } => self.setup_ilu0(a, blocks),
+                    AppliedPreconditioner::Amg => {
                         self.amg.setup(a);
                         self.setup_ilu0(a, AMG_SMOOTHER_BLOCKS);
                     }
-                    Preconditioner::Auto { .. } => unreachable!("for_rows resolves auto"),
                 }
                 self.bicgstab(a, b, x, preconditioner, tolerance, max_iterations)
             }
@@ -407,23 +407,22 @@ impl LinearSolver {
     }
 
     /// z = M⁻¹ r.
-    fn precondition(&mut self, kind: Preconditioner, a: &Csr, rhs: &[f64], z: &mut [f64]) {
+    fn precondition(&mut self, kind: AppliedPreconditioner, a: &Csr, rhs: &[f64], z: &mut [f64]) {
         match kind {
-            Preconditioner::Jacobi => {
+            AppliedPreconditioner::Jacobi => {
                 z.par_iter_mut()
                     .zip(rhs.par_iter())
                     .zip(self.inv_diag.par_iter())
                     .with_min_len(VECTOR_TASK)
                     .for_each(|((z, r), d)| *z = r * d);
             }
-            Preconditioner::Ilu0 => self.ilu_solve(1, rhs, z),
-            Preconditioner::BlockIlu0 { blocks } => self.ilu_solve(blocks, rhs, z),
-            Preconditioner::Amg => self.amg_cycle(a, rhs, z),
-            Preconditioner::Auto { .. } => unreachable!("for_rows resolves auto"),
+            AppliedPreconditioner::Ilu0 => self.ilu_solve(1, rhs, z),
+            AppliedPreconditioner::BlockIlu0 { blocks } => self.ilu_solve(blocks, rhs, z),
+            AppliedPreconditioner::Amg => self.amg_cycle(a, rhs, z),
         }
     }
 
-    /// z = M⁻¹ r for [`Preconditioner::Amg`]: the multigrid's coarse levels around block
+    /// z = M⁻¹ r for [`AppliedPreconditioner::Amg`]: the multigrid's coarse levels around block
     /// ILU(0) as the finest level's smoother (see the module comment), from z = 0:
     /// z = S r; z += P V(R (r − A z)); z += S (r − A z), S the factor's triangular solves.
     fn amg_cycle(&mut self, a: &Csr, rhs: &[f64], z: &mut [f64]) {
@@ -518,21 +517,18 @@ impl LinearSolver {
         a: &Csr,
         b: &[f64],
         x: &mut [f64],
-        pc: Preconditioner,
+        pc: AppliedPreconditioner,
         tol: f64,
         max_it: usize,
     ) -> Result<SolveStats, SolveError> {
         let n = a.n;
-        self.work.resize_with(7, Vec::new);
         for w in &mut self.work {
             w.clear();
             w.resize(n, 0.0);
         }
         let mut work = std::mem::take(&mut self.work);
         let result = (|| {
-            let [r, r0, p, v, s, t, z] = &mut work[..] else {
-                unreachable!()
-            };
+            let [r, r0, p, v, s, t, z] = &mut work;
             let bnorm = norm(b);
             if bnorm == 0.0 {
                 x.iter_mut().for_each(|v| *v = 0.0);
