@@ -5,12 +5,22 @@
 //!
 //! * **Compression.** A fluid particle carries a fixed volume V_i in ISPH, so Σ V_i cannot
 //!   tell whether the water keeps its area; what can change is how densely the particles
-//!   pack. The kernel-sum density ratio α_i = Σ_j V_j W_ij / Σ_lattice (the number density of
-//!   Koshizuka & Oka 1996, normalised by the sum of a full support on the initial lattice) is
-//!   1 on that lattice and is what the water's true area scales with: area ≈ Σ V_i / ⟨α⟩. The
-//!   mean is taken over the clearly interior fluid particles (no free-surface particle within
-//!   the support), whose support is not truncated by the free surface; walls and their dummies
-//!   complete the support near a wall.
+//!   pack. Two measures:
+//!   - the **Voronoi density ratio** ⟨α⟩_V = Σ V_i / Σ A_i, A_i the area of particle i's
+//!     Voronoi cell among the fluid particles (Voronoi 1908; the cells of a set of points tile
+//!     the region they span), summed over every fluid particle whose cell is closed by its
+//!     neighbours (not a surface particle, not one whose cell opens onto a wall). It is 1 on
+//!     the initial lattice, reads a uniform compression exactly, and does not move when the
+//!     particles disorder at a fixed area, since the cells still tile the same region. The
+//!     hard cases judge the water's area by it.
+//!   - the **kernel-sum density ratio** α_i = Σ_j V_j W_ij / Σ_lattice (the number density of
+//!     Koshizuka & Oka 1996, normalised by the sum of a full support on the initial lattice),
+//!     averaged over the clearly interior fluid particles (no free-surface particle within
+//!     the support; walls and their dummies complete the support near a wall). It also
+//!     reads disorder as compression: a lattice jittered by up to ±0.2 Δx, at the same area,
+//!     reads ⟨α⟩ 1.7 % high with the Wendland kernel at h = 1.3 Δx (0.14 % at h = 2.6 Δx;
+//!     the unit test `disorder_moves_the_kernel_sum_not_the_voronoi_ratio`), which is the
+//!     size of the hard cases' 1 % criterion, so it is kept for comparison only.
 //! * **Energy** per metre of tank width: kinetic ½ρV|u|² and potential −ρV g·r of the fluid
 //!   particles (the potential of gravity g, zero at the origin).
 //! * **Piston power**: the force of the piston face on the water, Σ p_i Δx over its wet wall
@@ -25,7 +35,7 @@
 //!   which is what the wall particles' pressures do to the fluid through its gradient.
 
 use crate::kernel::Kernel;
-use crate::neighbors::NeighborLists;
+use crate::neighbors::{CellGrid, NeighborLists};
 use crate::particles::{Kind, Particles};
 use crate::simulation::{Simulation, StepReport};
 use crate::solver::past_wall;
@@ -105,6 +115,79 @@ pub fn mean_density_ratio(
     (count > 0).then(|| (sum / count as f64, count))
 }
 
+/// Voronoi density ratio ⟨α⟩_V = Σ V_i / Σ A_i of the fluid particles whose Voronoi cell among
+/// the fluid is closed and determined by `nbr` (module comment), and how many there are;
+/// `None` when there are none; with `only`, of the particles it flags alone. ⟨α⟩_V − 1 is the
+/// compression of the water those cells tile.
+///
+/// `nbr` must hold, for every particle, the particles within `nbr.radius` of its present
+/// position. A cell is cut from a square of half-width R/2 (R = `nbr.radius`) by the
+/// perpendicular bisector of each fluid neighbour (Sutherland & Hodgman 1974 clipping), and
+/// counted only when every vertex lies within R/2 of the particle: then every point that could
+/// cut it further lies within R and was in the list, so the cell is exact. A surface particle's
+/// cell, or one with only a wall beyond it, reaches the square and is left out.
+pub fn voronoi_density_ratio(
+    ps: &Particles,
+    nbr: &NeighborLists,
+    only: Option<&[bool]>,
+) -> Option<(f64, usize)> {
+    let half = 0.5 * nbr.radius;
+    let (mut poly, mut next) = (Vec::with_capacity(16), Vec::with_capacity(16));
+    let (mut vol, mut area, mut count) = (0.0, 0.0, 0usize);
+    let counted = |i: usize| only.is_none_or(|o| o.get(i).copied().unwrap_or(false));
+    for i in ps.fluid().filter(|&i| counted(i)) {
+        let xi = ps.pos[i];
+        poly.clear();
+        poly.extend([[-half, -half], [half, -half], [half, half], [-half, half]]);
+        for &j in nbr.of(i) {
+            let j = j as usize;
+            if ps.kind[j] != Kind::Fluid {
+                continue;
+            }
+            let d = [ps.pos[j][0] - xi[0], ps.pos[j][1] - xi[1]];
+            // keep the points x (relative to particle i) with x·d ≤ |d|²/2
+            let c = 0.5 * (d[0] * d[0] + d[1] * d[1]);
+            clip(&poly, d, c, &mut next);
+            std::mem::swap(&mut poly, &mut next);
+        }
+        let closed =
+            !poly.is_empty() && poly.iter().all(|v| v[0] * v[0] + v[1] * v[1] < half * half);
+        if closed {
+            vol += ps.vol[i];
+            area += polygon_area(&poly);
+            count += 1;
+        }
+    }
+    (count > 0 && area > 0.0).then(|| (vol / area, count))
+}
+
+/// The part of the convex polygon `poly` where x·d ≤ c, into `out`.
+fn clip(poly: &[[f64; 2]], d: [f64; 2], c: f64, out: &mut Vec<[f64; 2]>) {
+    out.clear();
+    let side = |v: [f64; 2]| v[0] * d[0] + v[1] * d[1] - c;
+    for (k, &a) in poly.iter().enumerate() {
+        let b = poly[(k + 1) % poly.len()];
+        let (sa, sb) = (side(a), side(b));
+        if sa <= 0.0 {
+            out.push(a);
+        }
+        if (sa < 0.0 && sb > 0.0) || (sa > 0.0 && sb < 0.0) {
+            let t = sa / (sa - sb);
+            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+}
+
+/// Area of a simple polygon (shoelace formula), vertices in either order.
+fn polygon_area(poly: &[[f64; 2]]) -> f64 {
+    let mut twice = 0.0;
+    for (k, a) in poly.iter().enumerate() {
+        let b = poly[(k + 1) % poly.len()];
+        twice += a[0] * b[1] - b[0] * a[1];
+    }
+    0.5 * twice.abs()
+}
+
 /// A fluid particle that is not where water can be.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Containment {
@@ -179,7 +262,7 @@ pub fn check_containment(
 /// change of the water's mechanical energy. Without viscosity and with a pressure that only
 /// does work through the walls, E − E₀ − W can only fall (dissipation); a rise is energy
 /// the scheme made up.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Monitor {
     rho: f64,
     g: [f64; 2],
@@ -191,12 +274,23 @@ pub struct Monitor {
     pub work: f64,
     /// The largest E − E₀ − W seen, J/m (0 at the start).
     pub max_excess: f64,
-    /// The largest |⟨α⟩ − 1| of the interior fluid (see [`mean_density_ratio`]).
-    pub worst_compression: f64,
-    /// When the worst compression was seen (s) and over how many interior particles the
-    /// mean was taken then: a thin jet or sheet may leave only a handful, and then ⟨α⟩ is
-    /// the packing of those few, not of the water.
-    pub worst_compression_at: (f64, usize),
+    /// The largest |⟨α⟩_V − 1| (see [`voronoi_density_ratio`]): the water's area criterion.
+    pub worst_area_change: f64,
+    /// When the worst compression was seen (s) and over how many closed cells: a thin jet or
+    /// sheet may leave only a handful, and then ⟨α⟩_V is the packing of those few, not of the
+    /// water.
+    pub worst_area_change_at: (f64, usize),
+    /// ⟨α⟩_V then: below 1, the water had expanded; above 1, it was compressed.
+    pub worst_ratio: f64,
+    /// The largest |⟨α⟩_V − 1| over the clearly interior fluid alone, the particles the
+    /// kernel sum below averages: beside it, it shows what disorder does to the kernel sum;
+    /// beside the whole water's, how much of a change lies in the band under the surface.
+    pub worst_interior_area_change: f64,
+    /// The largest |⟨α⟩ − 1| of the kernel sum over the interior fluid (see
+    /// [`mean_density_ratio`]), kept for comparison: it also reads disorder as compression.
+    pub worst_kernel_area_change: f64,
+    /// When it was seen (s) and over how many interior particles.
+    pub worst_kernel_area_change_at: (f64, usize),
     /// The largest pressure-solver iteration count of a step.
     pub max_iterations: usize,
     pub steps: u64,
@@ -207,7 +301,15 @@ pub struct Monitor {
     /// The water's momentum at the last state seen, kg m/s per m; kept only for a swaying
     /// tank, whose frame's work needs it.
     momentum: Option<[f64; 2]>,
+    /// Neighbour lists at the state's present positions for the Voronoi cells (the step's
+    /// own lists were built before the step's motion).
+    grid: CellGrid,
+    cells: NeighborLists,
 }
+
+/// The reach of the Voronoi cells' neighbour lists, in particle spacings: a cell is counted
+/// when its vertices lie within half of it, 1.5 Δx (a lattice cell's reach 0.71 Δx).
+const CELL_REACH: f64 = 3.0;
 
 impl Monitor {
     /// Starts watching `sim` in its present state.
@@ -222,13 +324,19 @@ impl Monitor {
             energy: e,
             work: 0.0,
             max_excess: 0.0,
-            worst_compression: 0.0,
-            worst_compression_at: (sim.time(), 0),
+            worst_area_change: 0.0,
+            worst_area_change_at: (sim.time(), 0),
+            worst_ratio: 1.0,
+            worst_interior_area_change: 0.0,
+            worst_kernel_area_change: 0.0,
+            worst_kernel_area_change_at: (sim.time(), 0),
             max_iterations: 0,
             steps: 0,
             time: sim.time(),
             piston_power: piston_power(sim.particles()),
             momentum: scene.effects.tank_motion.map(|_| Self::momentum(sim)),
+            grid: CellGrid::default(),
+            cells: NeighborLists::default(),
         }
     }
 
@@ -266,13 +374,27 @@ impl Monitor {
         self.energy = energy(ps, self.rho, self.g);
         let excess = self.energy.total() - self.initial.total() - self.work;
         self.max_excess = self.max_excess.max(excess);
+        let reach = CELL_REACH * ps.dx;
+        self.grid.build(&ps.pos, reach);
+        self.cells.rebuild(&self.grid, &ps.pos, reach);
+        if let Some((a, closed)) = voronoi_density_ratio(ps, &self.cells, None) {
+            let c = (a - 1.0).abs();
+            if c > self.worst_area_change {
+                self.worst_area_change = c;
+                self.worst_area_change_at = (r.time, closed);
+                self.worst_ratio = a;
+            }
+        }
+        if let Some((a, _)) = voronoi_density_ratio(ps, &self.cells, Some(&ws.interior)) {
+            self.worst_interior_area_change = self.worst_interior_area_change.max((a - 1.0).abs());
+        }
         if let Some((a, interior)) =
             mean_density_ratio(ps, &ws.nbr, &ws.interior, &cfg.kernel, cfg.lattice_sum)
         {
             let c = (a - 1.0).abs();
-            if c > self.worst_compression {
-                self.worst_compression = c;
-                self.worst_compression_at = (r.time, interior);
+            if c > self.worst_kernel_area_change {
+                self.worst_kernel_area_change = c;
+                self.worst_kernel_area_change_at = (r.time, interior);
             }
         }
         self.max_iterations = self.max_iterations.max(r.solver_iterations);
@@ -320,6 +442,90 @@ mod tests {
         assert!(matches!(behind, Err(Containment::BehindPiston { .. })));
         let nan = check_containment(&one_fluid([0.5, 0.1], [f64::NAN, 0.0]), &[floor], None);
         assert!(matches!(nan, Err(Containment::NonFinite { .. })));
+    }
+
+    /// A lattice of `n` × `n` fluid particles `dx` apart along x and `dy` along y, each of
+    /// volume `vol`, moved by `jitter(k)` (k the particle's index).
+    fn lattice(
+        n: usize,
+        dx: f64,
+        dy: f64,
+        vol: f64,
+        jitter: impl Fn(usize) -> [f64; 2],
+    ) -> Particles {
+        let mut ps = Particles {
+            dx,
+            ..Default::default()
+        };
+        for k in 0..n * n {
+            let [jx, jy] = jitter(k);
+            let pos = [(k % n) as f64 * dx + jx, (k / n) as f64 * dy + jy];
+            ps.push(Kind::Fluid, pos, vol, [0.0; 2], 0);
+        }
+        ps
+    }
+
+    fn lists(ps: &Particles, radius: f64) -> NeighborLists {
+        let mut grid = CellGrid::default();
+        let mut nbr = NeighborLists::default();
+        grid.build(&ps.pos, radius);
+        nbr.rebuild(&grid, &ps.pos, radius);
+        nbr
+    }
+
+    #[test]
+    fn voronoi_ratio_reads_the_lattice_and_a_uniform_compression_exactly() {
+        let dx = 0.01;
+        let ps = lattice(30, dx, dx, dx * dx, |_| [0.0; 2]);
+        let (a, closed) = voronoi_density_ratio(&ps, &lists(&ps, CELL_REACH * dx), None).unwrap();
+        assert!((a - 1.0).abs() < 1e-12, "{a}");
+        // the edge particles' cells are open
+        assert_eq!(closed, 28 * 28);
+        // the same particles 2 % closer along x: 2 % less area
+        let ps = lattice(30, 0.98 * dx, dx, dx * dx, |_| [0.0; 2]);
+        let (a, _) = voronoi_density_ratio(&ps, &lists(&ps, CELL_REACH * dx), None).unwrap();
+        assert!((a - 1.0 / 0.98).abs() < 1e-12, "{a}");
+    }
+
+    #[test]
+    fn disorder_moves_the_kernel_sum_not_the_voronoi_ratio() {
+        // a 40 × 40 lattice, each particle moved by up to ±0.2 Δx in x and y (a fixed
+        // pseudo-random sequence): the same water, disordered
+        let (n, dx) = (40, 0.01);
+        let mut state = 12345u64;
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let offsets: Vec<[f64; 2]> = (0..n * n)
+            .map(|_| [0.2 * dx * uniform(), 0.2 * dx * uniform()])
+            .collect();
+        let ordered = lattice(n, dx, dx, dx * dx, |_| [0.0; 2]);
+        let disordered = lattice(n, dx, dx, dx * dx, |k| offsets[k]);
+        let (a, _) =
+            voronoi_density_ratio(&disordered, &lists(&disordered, CELL_REACH * dx), None).unwrap();
+        assert!((a - 1.0).abs() < 3e-3, "Voronoi ratio {a}");
+        // the kernel sum over the particles whose support lies inside the block
+        let kernel = Kernel::new(crate::case::KernelKind::WendlandC2, 1.3 * dx);
+        let sum = |ps: &Particles| {
+            let nbr = lists(ps, kernel.support());
+            let margin = kernel.support() + 0.3 * dx;
+            let inner: Vec<bool> = ps
+                .pos
+                .iter()
+                .map(|p| {
+                    p.iter()
+                        .all(|&c| c > margin && c < (n - 1) as f64 * dx - margin)
+                })
+                .collect();
+            mean_density_ratio(ps, &nbr, &inner, &kernel, 1.0)
+                .unwrap()
+                .0
+        };
+        let kernel_ratio = sum(&disordered) / sum(&ordered);
+        assert!(kernel_ratio > 1.01, "kernel-sum ratio {kernel_ratio}");
     }
 
     #[test]

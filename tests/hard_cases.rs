@@ -5,9 +5,12 @@
 //! * no NaN, and no fluid particle outside the domain, inside a wall or behind the piston
 //!   (the run itself also stops on NaN or escape; the monitor checks the stricter "inside a
 //!   wall surface" after every step);
-//! * the water's area conserved within 1 %: |⟨α⟩ − 1| ≤ 0.01, ⟨α⟩ the mean kernel-sum density
-//!   ratio of the interior fluid (a fixed-volume particle method keeps Σ V_i by construction;
-//!   what can change is how densely the particles pack);
+//! * the water's area conserved within 1 %: |⟨α⟩_V − 1| ≤ 0.01, ⟨α⟩_V = Σ V_i / Σ A_i over
+//!   the fluid particles with a closed Voronoi cell A_i (a fixed-volume particle method keeps
+//!   Σ V_i by construction; what can change is how densely the particles pack). The
+//!   kernel-sum ratio of the interior fluid is printed beside it; it reads disorder at a
+//!   fixed area as compression (1.4 % for a lattice jittered by ±0.2 Δx), so it does not
+//!   judge (`isph_r::diagnostics`);
 //! * the mechanical energy never above the work put in: E(t) − E(0) − W(t) ≤ ε, with ε 0.1 %
 //!   of the potential energy the water holds above the bed (the measure's own noise is below
 //!   1e-9 of it in the resting tank).
@@ -51,13 +54,18 @@ fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64, judge: Jud
         }
     });
     eprintln!(
-        "{label}: {:.2} s simulated in {} steps; worst compression {:.3} % (t = {:.3} s, over {} interior particles of {}); E − E₀ = {:+.4} J/m, work in {:.4} J/m, largest excess {:+.2e} of ρgΣVy; solver iterations at most {}",
+        "{label}: {:.2} s simulated in {} steps; largest area change {:.3} % (Voronoi ⟨α⟩ {:.4}, t = {:.3} s, over {} closed cells of {}; over the interior alone {:.3} %; kernel sum {:.3} %, t = {:.3} s, over {} interior particles); E − E₀ = {:+.4} J/m, work in {:.4} J/m, largest excess {:+.2e} of ρgΣVy; solver iterations at most {}",
         m.time,
         m.steps,
-        100.0 * m.worst_compression,
-        m.worst_compression_at.0,
-        m.worst_compression_at.1,
+        100.0 * m.worst_area_change,
+        m.worst_ratio,
+        m.worst_area_change_at.0,
+        m.worst_area_change_at.1,
         sim.particles().fluid().count(),
+        100.0 * m.worst_interior_area_change,
+        100.0 * m.worst_kernel_area_change,
+        m.worst_kernel_area_change_at.0,
+        m.worst_kernel_area_change_at.1,
         m.energy.total() - m.initial.total(),
         m.work,
         m.max_excess / scale,
@@ -79,11 +87,11 @@ fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64, judge: Jud
         return m;
     }
     assert!(
-        m.worst_compression <= 0.01,
-        "{label}: the water was compressed by {:.2} % (at most 1 %) at t = {:.3} s, over {} interior particles",
-        100.0 * m.worst_compression,
-        m.worst_compression_at.0,
-        m.worst_compression_at.1
+        m.worst_area_change <= 0.01,
+        "{label}: the water's area changed by {:.2} % (at most 1 %) at t = {:.3} s, over {} closed Voronoi cells",
+        100.0 * m.worst_area_change,
+        m.worst_area_change_at.0,
+        m.worst_area_change_at.1
     );
     assert!(
         m.max_excess <= 1e-3 * scale,
@@ -131,11 +139,10 @@ fn dam_break_to_t_10_stays_finite_and_contained() {
 }
 
 /// Known failure (README, "Hard cases"): after the far wall the water is a sheet a few
-/// particles thick with few clearly interior particles (the worst, 16–20 % at t ≈ 0.5 s, is
-/// the mean over one or two of the 400; from 0.53 to 0.62 s 2–31 of them read 5–9 %
-/// expanded), and the collapse gains 1.7 % of ρgΣVy.
+/// particles thick that breaks up; its closed Voronoi cells span 27 % more area than their
+/// particles' volume at t = 0.61 s (153 of the 400), and the collapse gains 1.2 % of ρgΣVy.
 #[test]
-#[ignore = "known failure: volume (the thin sheet's few interior particles read 5-20 % expanded) and energy (+0.9-1.8 % of the potential energy during the collapse); README, Hard cases"]
+#[ignore = "known failure: volume (the breaking sheet's cells 27 % expanded) and energy (+1.2 % of the potential energy during the collapse); README, Hard cases"]
 fn dam_break_to_t_10_volume_and_energy() {
     dam_break(Judge::All);
 }
@@ -162,9 +169,10 @@ fn solitary_wave_under_the_150_degree_overhang_stays_finite_and_contained() {
 }
 
 /// Known failure (README, "Hard cases"): the water's energy ends above the piston's work as
-/// measured from its wall pressures.
+/// measured from its wall pressures, and the water expands by 1.3 % (Voronoi cells, at
+/// t = 7.2 s; 0.7 % of the clearly interior water).
 #[test]
-#[ignore = "known failure: energy above the piston's measured work (README, Hard cases)"]
+#[ignore = "known failure: energy above the piston's measured work; area 1.3 % expanded (README, Hard cases)"]
 fn solitary_wave_under_the_150_degree_overhang_volume_and_energy() {
     overhang(Judge::All);
 }
@@ -198,9 +206,10 @@ fn fast_piston_at_half_the_celerity_stays_finite_and_contained() {
 /// (t = 0.63–0.78 s) the energy rises to 1.9e-3 of ρgΣVy above the work put in. It passed
 /// before (3.7e-4) because the first column of water, 0.6–0.8Δx from the retreating face, was
 /// then taken for surface and the pressure at the face's foot swung between 43 Pa and
-/// 12.8 kPa for eight steps, and the excess fell to −2.2e-3.
+/// 12.8 kPa for eight steps, and the excess fell to −2.2e-3. The water also expands by
+/// 4.1 % (Voronoi cells, at t = 5.7 s; 1.6 % of the clearly interior water).
 #[test]
-#[ignore = "known failure: energy 1.9e-3 of the potential energy above the work in while the piston first draws back (README, Hard cases)"]
+#[ignore = "known failure: energy 1.9e-3 of the potential energy above the work in while the piston first draws back; area 4.1 % expanded (README, Hard cases)"]
 fn fast_piston_at_half_the_celerity_volume_and_energy() {
     fast_piston(Judge::All);
 }
@@ -223,12 +232,12 @@ fn sloshing_near_resonance_stays_finite_and_contained() {
 }
 
 /// Known failure (README, "Hard cases"): particle shifting lifts the water's potential
-/// energy, by 27.3 J/m against 6.5 J/m of work in (the energy ledger; without shifting the
-/// same tank gains 30× less, but the full-amplitude run then collapses), and the worst
-/// compression is 0.95-1.09 % from run to run (block ILU(0) / ILU(0) / reflecting clamp),
-/// at the 1 %.
+/// energy, by 25.8 J/m against 6.3 J/m of work in (the energy ledger; without shifting the
+/// same tank gains 30× less, but the full-amplitude run then collapses), and the water
+/// expands by 4.0 % (Voronoi cells, at t = 8.2 s; 1.9 % of the clearly interior water,
+/// where the kernel sum reads 1.1 %).
 #[test]
-#[ignore = "known failure: energy above the work in, from particle shifting; volume 0.95-1.09 % from run to run (README, Hard cases)"]
+#[ignore = "known failure: energy above the work in, from particle shifting; area 4.0 % expanded (README, Hard cases)"]
 fn sloshing_near_resonance_volume_and_energy() {
     sloshing(Judge::All);
 }
