@@ -192,9 +192,13 @@ def plot(rows):
         return
     zm = mm_front(0.5)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    marks = {"isph-r": "o", "PySPH 1.0b2 sisph": "s", "PySPH 1.0b2 wcsph": "^",
-             "SPlisHSPlasH": "D"}
-    for name, m in marks.items():
+    # one colour and marker per solver; filled: one thread, open: two, joined by a thin line
+    # at each spacing, which is labelled once, on the side of the points its solver keeps
+    # free (the peers' points lie close together at 0.04 m)
+    marks = {"isph-r": ("o", "C0", (6, 4)), "PySPH 1.0b2 sisph": ("s", "C1", (6, 4)),
+             "PySPH 1.0b2 wcsph": ("^", "C2", (6, 4)), "SPlisHSPlasH": ("D", "C3", (-30, -12))}
+    for name, (m, colour, offset) in marks.items():
+        by_dx = {}
         for th, fill in (("1", "full"), ("2", "none")):
             pts = [(r["wall"], abs(1 + (r["front"] - r["front0"]) / A - zm),
                     r.get("dx", r.get("spacing"))) for r in rows
@@ -203,11 +207,16 @@ def plot(rows):
             if not pts:
                 continue
             pts.sort()
-            ax.loglog([p[0] for p in pts], [p[1] for p in pts], m, fillstyle=fill,
-                      label=f"{name}, {th} thread{'s' if th == '2' else ''}")
+            ax.loglog([p[0] for p in pts], [p[1] for p in pts], m, color=colour,
+                      fillstyle=fill, label=f"{name}, {th} thread{'s' if th == '2' else ''}")
             for x, y, dx in pts:
-                ax.annotate(f"{dx:g} m", (x, y), fontsize=7, textcoords="offset points",
-                            xytext=(3, 3))
+                by_dx.setdefault(dx, []).append((x, y))
+        for dx, xy in by_dx.items():
+            if len(xy) > 1:
+                ax.loglog([p[0] for p in xy], [p[1] for p in xy], "-", color=colour,
+                          linewidth=0.6, alpha=0.6)
+            ax.annotate(f"{dx:g} m", xy[0], fontsize=7, color=colour,
+                        textcoords="offset points", xytext=offset)
     ax.set_xlabel("wall time to t = 0.5 s, s (time loop)")
     ax.set_ylabel("|Z − Z_Martin&Moyce| at t = 0.5 s")
     ax.set_title("column 1 m × 2 m: front error against wall time", fontsize=9)
