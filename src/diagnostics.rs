@@ -39,6 +39,7 @@ use crate::neighbors::{CellGrid, NeighborLists};
 use crate::particles::{Kind, Particles};
 use crate::simulation::{Simulation, StepReport};
 use crate::solver::past_wall;
+use crate::voronoi;
 
 /// Mechanical energy of the fluid, J per metre of tank width.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -121,71 +122,32 @@ pub fn mean_density_ratio(
 /// compression of the water those cells tile.
 ///
 /// `nbr` must hold, for every particle, the particles within `nbr.radius` of its present
-/// position. A cell is cut from a square of half-width R/2 (R = `nbr.radius`) by the
-/// perpendicular bisector of each fluid neighbour (Sutherland & Hodgman 1974 clipping), and
-/// counted only when every vertex lies within R/2 of the particle: then every point that could
-/// cut it further lies within R and was in the list, so the cell is exact. A surface particle's
-/// cell, or one with only a wall beyond it, reaches the square and is left out.
+/// position; a cell counts when it closes within half of that ([`crate::voronoi::cell_area`]),
+/// so it is exact. A surface particle's cell, or one with only a wall beyond it, is open and
+/// left out.
 pub fn voronoi_density_ratio(
     ps: &Particles,
     nbr: &NeighborLists,
     only: Option<&[bool]>,
 ) -> Option<(f64, usize)> {
     let half = 0.5 * nbr.radius;
-    let (mut poly, mut next) = (Vec::with_capacity(16), Vec::with_capacity(16));
     let (mut vol, mut area, mut count) = (0.0, 0.0, 0usize);
     let counted = |i: usize| only.is_none_or(|o| o.get(i).copied().unwrap_or(false));
     for i in ps.fluid().filter(|&i| counted(i)) {
         let xi = ps.pos[i];
-        poly.clear();
-        poly.extend([[-half, -half], [half, -half], [half, half], [-half, half]]);
-        for &j in nbr.of(i) {
-            let j = j as usize;
-            if ps.kind[j] != Kind::Fluid {
-                continue;
-            }
-            let d = [ps.pos[j][0] - xi[0], ps.pos[j][1] - xi[1]];
-            // keep the points x (relative to particle i) with x·d ≤ |d|²/2
-            let c = 0.5 * (d[0] * d[0] + d[1] * d[1]);
-            clip(&poly, d, c, &mut next);
-            std::mem::swap(&mut poly, &mut next);
-        }
-        let closed =
-            !poly.is_empty() && poly.iter().all(|v| v[0] * v[0] + v[1] * v[1] < half * half);
-        if closed {
+        let fluid = nbr
+            .of(i)
+            .iter()
+            .map(|&j| j as usize)
+            .filter(|&j| ps.kind[j] == Kind::Fluid)
+            .map(|j| [ps.pos[j][0] - xi[0], ps.pos[j][1] - xi[1]]);
+        if let Some(a) = voronoi::cell_area(fluid, half) {
             vol += ps.vol[i];
-            area += polygon_area(&poly);
+            area += a;
             count += 1;
         }
     }
     (count > 0 && area > 0.0).then(|| (vol / area, count))
-}
-
-/// The part of the convex polygon `poly` where x·d ≤ c, into `out`.
-fn clip(poly: &[[f64; 2]], d: [f64; 2], c: f64, out: &mut Vec<[f64; 2]>) {
-    out.clear();
-    let side = |v: [f64; 2]| v[0] * d[0] + v[1] * d[1] - c;
-    for (k, &a) in poly.iter().enumerate() {
-        let b = poly[(k + 1) % poly.len()];
-        let (sa, sb) = (side(a), side(b));
-        if sa <= 0.0 {
-            out.push(a);
-        }
-        if (sa < 0.0 && sb > 0.0) || (sa > 0.0 && sb < 0.0) {
-            let t = sa / (sa - sb);
-            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
-        }
-    }
-}
-
-/// Area of a simple polygon (shoelace formula), vertices in either order.
-fn polygon_area(poly: &[[f64; 2]]) -> f64 {
-    let mut twice = 0.0;
-    for (k, a) in poly.iter().enumerate() {
-        let b = poly[(k + 1) % poly.len()];
-        twice += a[0] * b[1] - b[0] * a[1];
-    }
-    0.5 * twice.abs()
 }
 
 /// A fluid particle that is not where water can be.

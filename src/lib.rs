@@ -2,8 +2,8 @@
 //! equation is rewritten with a Rankine source solution, so that no second derivative of
 //! pressure is approximated (Zheng, Hu, Ma & Duan 2015; Zheng, Ma & Duan 2014).
 //!
-//! The physics core ([`solver`], [`particles`], [`kernel`], [`neighbors`], [`geometry`],
-//! [`sensors`]) does no I/O; the front ends and outputs sit at the edge: every output is a
+//! The physics core ([`solver`], [`particles`], [`kernel`], [`neighbors`], [`voronoi`],
+//! [`geometry`], [`sensors`]) does no I/O; the front ends and outputs sit at the edge: every output is a
 //! [`sink::Sink`] fed one [`sink::Frame`] per step ([`output`], [`record`]), and [`msgs`] holds
 //! the ROS 2 messages they carry; [`shm`] publishes frames over iceoryx2 shared memory;
 //! [`ros2`] is the ROS 2 node (the piston input, the topics).
@@ -27,6 +27,7 @@ pub mod signals;
 pub mod simulation;
 pub mod sink;
 pub mod solver;
+pub mod voronoi;
 pub mod wavemaker;
 
 pub use simulation::{NoWaveMaker, SimState, Simulation, StateMismatch, StepError, StepReport};

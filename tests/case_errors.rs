@@ -558,3 +558,22 @@ fn an_empty_table_header_names_its_line() {
         assert!(p.allowed.contains("valid TOML"), "{text:?}: {p:?}");
     }
 }
+
+/// The density term's measure: Voronoi cells by default, the seed's kernel sum on request, and
+/// anything else refused with the allowed values.
+#[test]
+fn density_measure_defaults_to_voronoi_and_names_the_choices() {
+    use isph_r::case::DensityMeasure;
+    assert_eq!(
+        ok(MINIMAL, &[]).pressure.density_measure,
+        DensityMeasure::Voronoi
+    );
+    let kernel = ok(MINIMAL, &["pressure.density_measure=\"kernel_sum\""]);
+    assert_eq!(kernel.pressure.density_measure, DensityMeasure::KernelSum);
+    let e = err(MINIMAL, &["pressure.density_measure=\"voxel\""]);
+    assert_problem(
+        &e,
+        "pressure.density_measure",
+        &["voxel", "kernel_sum", "voronoi"],
+    );
+}

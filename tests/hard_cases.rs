@@ -32,6 +32,8 @@ enum Judge {
     /// Finite and contained only: for the cases whose volume or energy criterion is a known
     /// failure (their `*_volume_and_energy` tests, ignored by default, hold them to all three).
     Stability,
+    /// Finite, contained and the area kept: for a case whose energy alone is a known failure.
+    StabilityAndArea,
 }
 
 /// Runs `case` with `sets` to `t_end` under the monitor and checks the criteria of `judge`.
@@ -93,6 +95,9 @@ fn hard_case(label: &str, case_path: &str, sets: &[&str], t_end: f64, judge: Jud
         m.worst_area_change_at.0,
         m.worst_area_change_at.1
     );
+    if judge == Judge::StabilityAndArea {
+        return m;
+    }
     assert!(
         m.max_excess <= 1e-3 * scale,
         "{label}: the energy rose {:.3e} J/m above the work put in (at most {:.3e}); by stage:{ledger}",
@@ -163,16 +168,18 @@ fn overhang(judge: Judge) {
     );
 }
 
+/// The area is held since the density term reads Voronoi cells (it expanded by 1.3 % with the
+/// kernel sum, most in the band under the surface).
 #[test]
-fn solitary_wave_under_the_150_degree_overhang_stays_finite_and_contained() {
-    overhang(Judge::Stability);
+fn solitary_wave_under_the_150_degree_overhang_stays_finite_and_contained_and_keeps_its_area() {
+    overhang(Judge::StabilityAndArea);
 }
 
 /// Known failure (README, "Hard cases"): the water's energy ends above the piston's work as
-/// measured from its wall pressures, and the water expands by 1.3 % (Voronoi cells, at
-/// t = 7.2 s; 0.7 % of the clearly interior water).
+/// measured from its wall pressures (4.9e-3 of ρgΣVy at most; 1.55e-2 with the kernel-sum
+/// density term).
 #[test]
-#[ignore = "known failure: energy above the piston's measured work; area 1.3 % expanded (README, Hard cases)"]
+#[ignore = "known failure: energy above the piston's measured work (README, Hard cases)"]
 fn solitary_wave_under_the_150_degree_overhang_volume_and_energy() {
     overhang(Judge::All);
 }

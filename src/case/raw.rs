@@ -50,6 +50,8 @@
 //! surface_condition = "extrapolated"  # p = 0 half a spacing beyond the surface particles
 //!                                # ("extrapolated", default) or at their centres ("centre")
 //! interpolation = "mls"          # "mls" | "shepard", default mls
+//! density_measure = "voronoi"   # the density term's ρ*: the Voronoi cell where it is closed
+//!                                # ("voronoi", default) or the kernel sum ("kernel_sum")
 //! [pressure.free_surface]        # optional; default five_condition with its defaults
 //! method = "five_condition"      # "five_condition" | "position_divergence", default five_condition
 //! alpha = 0.9                    # five_condition: density-ratio threshold, default 0.90, in (0, 1)
@@ -106,7 +108,7 @@
 //! boundary layers); sensors inside the tank; sensor names unique; snapshots within the run.
 //! Every float must be finite.
 
-pub use super::scene::{SurfaceCondition, WallCondition};
+pub use super::scene::{DensityMeasure, SurfaceCondition, WallCondition};
 use serde::{Deserialize, Serialize};
 
 /// A whole case file.
@@ -225,6 +227,8 @@ pub struct RawPressure {
     pub wall_condition: Option<WallCondition>,
     /// Where the surface rows put p = 0: "extrapolated" (half a spacing out) or "centre".
     pub surface_condition: Option<SurfaceCondition>,
+    /// What the density term reads as ρ*: "kernel_sum" or "voronoi".
+    pub density_measure: Option<DensityMeasure>,
 }
 
 /// `[pressure.free_surface] method = "..."`

@@ -188,6 +188,24 @@ pub struct PressureScheme {
     pub smoothing: bool,
     pub wall_condition: WallCondition,
     pub surface_condition: SurfaceCondition,
+    pub density_measure: DensityMeasure,
+}
+
+/// What the density-invariance term of seed Eq. 3 reads as the predicted density ρ*/ρ₀.
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityMeasure {
+    /// The kernel sum Σ_j V_j W(r*_ij) over the lattice's (the seed's): within the support of
+    /// a surface particle it is truncated, so there it acts on compression only.
+    KernelSum,
+    /// The volume error (A*_i − V_i)/V_i, A*_i the particle's Voronoi cell among the fluid at
+    /// r*, wherever that cell is closed, both ways (Hess & Springel 2010; [`crate::voronoi`]);
+    /// the kernel sum where it is open (surface particles, the fluid's edge at a wall), with a
+    /// ramp between the two (`solver::ppe`). A disordered arrangement raises the kernel sum (a
+    /// lattice jittered by ±0.2 Δx reads 1.4 % compressed), and the band under the surface,
+    /// where the kernel sum is cut off, is not held against expansion by it at all. The
+    /// default.
+    Voronoi,
 }
 
 /// Where the free-surface rows put p = 0.

@@ -85,6 +85,14 @@ pub mod defaults {
     /// everywhere (2 % at the probe of the resting tank at Δx = 10 mm; 0.004 % extrapolated).
     pub const SURFACE_CONDITION: crate::case::SurfaceCondition =
         crate::case::SurfaceCondition::Extrapolated;
+    /// `pressure.density_measure`: Voronoi cells where they close. Measured on the hard cases
+    /// (2026-12-22, README *Hard cases*): against the seed's kernel sum the water's area is
+    /// kept 2–4× better (the 150° overhang 0.34 % against 1.31 %) and the energy made up falls
+    /// 1.5–5× (the sloshing tank 6.3e-3 against 2.4e-2 of ρgΣVy); at the CI resolution the
+    /// run-ups come within 1.2 % of the references (11.7 % above at 90° with the kernel sum)
+    /// and the regular waves within 1 % of theory (2 %). It costs a quarter of a microsecond a
+    /// particle-step (the predicted-density stage 3.5× the kernel sum's).
+    pub const DENSITY_MEASURE: crate::case::DensityMeasure = crate::case::DensityMeasure::Voronoi;
     /// `pressure.centre_term`. Provisional: MLPG_R practice (interpolated centre value).
     pub const CENTRE_TERM: CentreTerm = CentreTerm::Interpolated;
     /// `pressure.interpolation`. Provisional: MLS (first-order consistent) rather than Shepard.
@@ -814,6 +822,9 @@ fn pressure(c: &mut Checker, p: Option<&RawPressure>, cfl: Option<f64>) -> Optio
         surface_condition: p
             .and_then(|p| p.surface_condition)
             .unwrap_or(d::SURFACE_CONDITION),
+        density_measure: p
+            .and_then(|p| p.density_measure)
+            .unwrap_or(d::DENSITY_MEASURE),
     })
 }
 
@@ -1496,6 +1507,7 @@ pub(super) fn unresolve(s: &Scene) -> RawCase {
             smoothing: Some(pressure.smoothing),
             wall_condition: Some(pressure.wall_condition),
             surface_condition: Some(pressure.surface_condition),
+            density_measure: Some(pressure.density_measure),
         }),
         solver: Some(solver),
         effects: Some(RawEffects {

@@ -45,6 +45,8 @@ pub struct Config {
     /// Integration points M on the circle.
     pub m_points: usize,
     pub gamma: f64,
+    /// The density term reads Voronoi cells where they are closed (`pressure.density_measure`).
+    pub voronoi_density: bool,
     pub centre: CentreTerm,
     pub interp: Interpolation,
     pub free_surface: FreeSurfaceMethod,
@@ -94,6 +96,7 @@ impl Config {
             r_i,
             m_points: scene.pressure.integration_points,
             gamma: scene.pressure.gamma,
+            voronoi_density: scene.pressure.density_measure == crate::case::DensityMeasure::Voronoi,
             centre: scene.pressure.centre_term,
             interp: scene.pressure.interpolation,
             free_surface: scene.pressure.free_surface,
@@ -149,6 +152,11 @@ pub struct Workspace {
     pub alpha: Vec<f64>,
     /// Kernel-sum density ratio at r* (only filled when γ > 0).
     pub alpha_star: Vec<f64>,
+    /// With [`Config::voronoi_density`]: each fluid particle's Voronoi cell at r*, as its
+    /// volume error (A*_i − V_i)/V_i and the weight (0 to 1) the density term gives it over
+    /// the kernel sum: 1 for a cell that closes well inside its reach, 0 for an open one.
+    pub cell_error: Vec<f64>,
+    pub cell_weight: Vec<f64>,
     /// Whether a fluid particle is clearly interior: not free surface and no free-surface
     /// neighbour within the kernel support (its kernel sum is not truncated).
     pub interior: Vec<bool>,

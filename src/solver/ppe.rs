@@ -41,7 +41,18 @@ use super::interp::Gathered;
 use super::{Clock, Config, Workspace, dot, norm, sub};
 use crate::case::CentreTerm;
 use crate::particles::{Kind, Particles};
+use crate::voronoi;
 use rayon::prelude::*;
+
+/// Half-width of the square a particle's Voronoi cell is cut from, in spacings (a lattice
+/// cell reaches 0.71 Δx), for `pressure.density_measure = "voronoi"`.
+const CELL_HALF: f64 = 1.2;
+/// Most fluid neighbours within twice that half-width a cell is cut by (about 18 on the
+/// lattice).
+const CELL_NEIGHBOURS: usize = 64;
+/// The cell's weight in the density term rises from 0 to 1 as its farthest vertex comes in
+/// from the square's half-width to this much inside it, in spacings.
+const CELL_RAMP: f64 = 0.25;
 
 /// Rows per assembly block: a block is assembled by one thread into its own buffers.
 pub const ROW_BLOCK: usize = 256;
@@ -111,27 +122,77 @@ pub fn predicted_density(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
     };
     let w0 = k.w(0.0);
     let support = k.support();
+    // With Voronoi cells: a cell is exact when it closes within `half` of its particle at r*,
+    // since every fluid particle that could cut it is then within 2·half at r*, so within the
+    // lists' reach at rⁿ once the step's largest displacement is allowed for at both ends.
+    let half = if cfg.voronoi_density {
+        let moved = ps
+            .fluid()
+            .map(|i| dt * norm(ws.u_div[i]))
+            .fold(0.0f64, f64::max);
+        (0.5 * (ws.nbr.radius - 2.0 * moved)).min(CELL_HALF * cfg.dx)
+    } else {
+        0.0
+    };
+    let ramp = CELL_RAMP * cfg.dx;
     let mut out = std::mem::take(&mut ws.alpha_star);
+    let mut cell_error = std::mem::take(&mut ws.cell_error);
+    let mut cell_weight = std::mem::take(&mut ws.cell_weight);
     out.resize(ps.len(), 0.0);
-    out.par_iter_mut().enumerate().for_each(|(i, a)| {
-        if ps.kind[i] != Kind::Fluid {
-            *a = 1.0;
-            return;
-        }
-        let xi = star(i);
-        let mut s = w0 * ps.vol[i];
-        for &j in ws.nbr.of(i) {
-            let j = j as usize;
-            let r = norm(sub(star(j), xi));
-            if r < support && ps.on_slanted_wall(j) {
+    cell_error.resize(ps.len(), 0.0);
+    cell_weight.resize(ps.len(), 0.0);
+    let nbr = &ws.nbr;
+    let cells = cell_error.par_iter_mut().zip(cell_weight.par_iter_mut());
+    out.par_iter_mut()
+        .zip(cells)
+        .enumerate()
+        .for_each(|(i, (a, (e, w)))| {
+            *w = 0.0;
+            if ps.kind[i] != Kind::Fluid {
                 *a = 1.0;
                 return;
             }
-            s += k.w(r) * ps.vol[j];
-        }
-        *a = s / cfg.lattice_sum;
-    });
+            let xi = star(i);
+            let mut s = w0 * ps.vol[i];
+            for &j in nbr.of(i) {
+                let j = j as usize;
+                let r = norm(sub(star(j), xi));
+                if r < support && ps.on_slanted_wall(j) {
+                    *a = 1.0;
+                    return;
+                }
+                s += k.w(r) * ps.vol[j];
+            }
+            *a = s / cfg.lattice_sum;
+            if half > 0.0 {
+                // only a neighbour within 2·half can cut a cell that closes within half; a
+                // cell with more such neighbours than the buffer holds (water packed to more
+                // than twice the lattice's density) keeps the kernel sum
+                let mut near = [[0.0; 2]; CELL_NEIGHBOURS];
+                let mut count = 0;
+                for &j in nbr.of(i) {
+                    let j = j as usize;
+                    if ps.kind[j] != Kind::Fluid {
+                        continue;
+                    }
+                    let d = sub(star(j), xi);
+                    if d[0] * d[0] + d[1] * d[1] < 4.0 * half * half {
+                        if count == CELL_NEIGHBOURS {
+                            return;
+                        }
+                        near[count] = d;
+                        count += 1;
+                    }
+                }
+                if let Some(cell) = voronoi::cell(near[..count].iter().copied(), half) {
+                    *e = cell.area / ps.vol[i] - 1.0;
+                    *w = ((half - cell.reach) / ramp).clamp(0.0, 1.0);
+                }
+            }
+        });
     ws.alpha_star = out;
+    ws.cell_error = cell_error;
+    ws.cell_weight = cell_weight;
 }
 
 /// Assembles the pressure system into `ws.matrix` and `ws.rhs`: rows in parallel, block by
@@ -429,10 +490,23 @@ fn rankine_row(
     if cfg.gamma > 0.0 {
         // Near the surface the kernel sum is truncated, so a density ratio below 1 there is
         // not an expansion; a ratio above 1 is compression wherever it is.
-        let err = if ws.interior[i] {
+        let kernel = if ws.interior[i] {
             1.0 - ws.alpha_star[i]
         } else {
             (1.0 - ws.alpha_star[i]).min(0.0)
+        };
+        // A closed Voronoi cell is not truncated. Its error is taken in volume, (A* − V)/V,
+        // the same to first order as 1 − V/A*, and its mean over the particles is the relative
+        // change of their whole area however unevenly it is shared (the mean of 1 − V/A reads
+        // an uneven share as compression, by the cell areas' relative variance: 1.4 % on a
+        // lattice jittered by ±0.2 Δx, the unit test). The weight passes from the kernel sum
+        // to the cell over a ramp as the cell closes, so that no row's source jumps when a
+        // particle's cell closes or opens.
+        let w = ws.cell_weight.get(i).copied().unwrap_or(0.0);
+        let err = if w > 0.0 {
+            w * ws.cell_error[i] + (1.0 - w) * kernel
+        } else {
+            kernel
         };
         b += cfg.gamma * cfg.rho0 * err / (dt * dt);
     }

@@ -14,6 +14,7 @@ pub(crate) fn test_config(dx: f64, interp: Interpolation, centre: CentreTerm) ->
         body_force: 9.81,
         r_i,
         m_points: 8,
+        voronoi_density: false,
         gamma: 0.0,
         centre,
         interp,
@@ -318,5 +319,66 @@ fn the_surface_rows_fallback_normal_is_that_of_the_frames_gravity() {
     assert!(
         norm(sub(n, expect)) < 1e-9,
         "normal {n:?}, expected {expect:?} (20° from the vertical)"
+    );
+}
+
+/// `pressure.density_measure = "voronoi"`: the jittered cloud at rest (its particles spread
+/// evenly, ±0.2 Δx off the lattice) is read as neither compressed nor expanded by its cells,
+/// where the kernel sum reads it compressed; a uniform compression is read by both; the
+/// cloud's edge has open cells and keeps the kernel sum.
+#[test]
+fn voronoi_density_reads_disorder_as_rest_and_compression_as_compression() {
+    let dx = 0.01;
+    let mut cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+    cfg.gamma = 0.1;
+    cfg.voronoi_density = true;
+    let clock = Clock {
+        t: 0.0,
+        dt: 1e-3,
+        step: 1,
+    };
+    let ps = cloud(dx, 3);
+    let mut ws = setup(&ps, &cfg);
+    // the cloud's middle: away from its edge by more than the kernel support
+    let inner: Vec<usize> = (0..ps.len())
+        .filter(|&i| ps.pos[i].iter().all(|&c| c > 0.05 && c < 0.25))
+        .collect();
+    let mean = |v: &[f64]| inner.iter().map(|&i| v[i]).sum::<f64>() / inner.len() as f64;
+    predicted_density(&ps, &mut ws, &cfg, &clock);
+    assert!(inner.iter().all(|&i| ws.cell_weight[i] == 1.0));
+    // the density term's mean error over the middle: (A − V)/V for a closed cell
+    let volume_error = |ws: &Workspace| mean(&ws.cell_error);
+    assert!(
+        volume_error(&ws).abs() < 2e-3,
+        "volume error {}",
+        volume_error(&ws)
+    );
+    // while 1 − V/A would read the spread of the cells as compression
+    let density: Vec<f64> = ws.cell_error.iter().map(|e| 1.0 / (1.0 + e)).collect();
+    let voronoi = mean(&density);
+    assert!(voronoi > 1.008, "mean V/A {voronoi}");
+    let kernel = mean(&ws.alpha_star);
+    assert!(kernel > 1.008, "kernel sum {kernel}");
+    // the corner particle's cell is open: it keeps the kernel sum
+    predicted_density(&ps, &mut ws, &cfg, &clock);
+    let corner = (0..ps.len())
+        .min_by(|&a, &b| norm(ps.pos[a]).total_cmp(&norm(ps.pos[b])))
+        .unwrap();
+    assert_eq!(ws.cell_weight[corner], 0.0);
+    // u* that converges on the middle at 1 % of the spacing a step per spacing: a uniform
+    // compression of the cloud by (1 − 0.01)² in area
+    let c = [0.15, 0.15];
+    ws.u_div = ps
+        .pos
+        .iter()
+        .map(|p| [-10.0 * (p[0] - c[0]), -10.0 * (p[1] - c[1])])
+        .collect();
+    let rest = volume_error(&ws);
+    predicted_density(&ps, &mut ws, &cfg, &clock);
+    let compressed = volume_error(&ws);
+    let expected = (1.0 + rest) * 0.99 * 0.99 - 1.0;
+    assert!(
+        (compressed - expected).abs() < 1e-9,
+        "{compressed} against {expected}"
     );
 }
