@@ -18,7 +18,7 @@
 //!     averaged over the clearly interior fluid particles (no free-surface particle within
 //!     the support; walls and their dummies complete the support near a wall). It also
 //!     reads disorder as compression: a lattice jittered by up to ±0.2 Δx, at the same area,
-//!     reads ⟨α⟩ 1.7 % high with the Wendland kernel at h = 1.3 Δx (0.14 % at h = 2.6 Δx;
+//!     reads ⟨α⟩ 1.4 % high with the Wendland kernel at h = 1.3 Δx (0.14 % at h = 2.6 Δx;
 //!     the unit test `disorder_moves_the_kernel_sum_not_the_voronoi_ratio`), which is the
 //!     size of the hard cases' 1 % criterion, so it is kept for comparison only.
 //! * **Energy** per metre of tank width: kinetic ½ρV|u|² and potential −ρV g·r of the fluid
@@ -118,22 +118,27 @@ pub fn mean_density_ratio(
 
 /// Voronoi density ratio ⟨α⟩_V = Σ V_i / Σ A_i of the fluid particles whose Voronoi cell among
 /// the fluid is closed and determined by `nbr` (module comment), and how many there are;
-/// `None` when there are none; with `only`, of the particles it flags alone. ⟨α⟩_V − 1 is the
-/// compression of the water those cells tile.
+/// `None` when there are none. ⟨α⟩_V − 1 is the compression of the water those cells tile.
 ///
 /// `nbr` must hold, for every particle, the particles within `nbr.radius` of its present
 /// position; a cell counts when it closes within half of that ([`crate::voronoi::cell_area`]),
 /// so it is exact. A surface particle's cell, or one with only a wall beyond it, is open and
 /// left out.
-pub fn voronoi_density_ratio(
+pub fn voronoi_density_ratio(ps: &Particles, nbr: &NeighborLists) -> Option<(f64, usize)> {
+    voronoi_density_ratios(ps, nbr, &[])[0]
+}
+
+/// [`voronoi_density_ratio`] of all the closed cells and of those of the particles `flagged`
+/// marks, each cell cut once.
+pub fn voronoi_density_ratios(
     ps: &Particles,
     nbr: &NeighborLists,
-    only: Option<&[bool]>,
-) -> Option<(f64, usize)> {
+    flagged: &[bool],
+) -> [Option<(f64, usize)>; 2] {
     let half = 0.5 * nbr.radius;
-    let (mut vol, mut area, mut count) = (0.0, 0.0, 0usize);
-    let counted = |i: usize| only.is_none_or(|o| o.get(i).copied().unwrap_or(false));
-    for i in ps.fluid().filter(|&i| counted(i)) {
+    // volume, area and count of all closed cells and of the flagged ones
+    let mut sums = [(0.0, 0.0, 0usize); 2];
+    for i in ps.fluid() {
         let xi = ps.pos[i];
         let fluid = nbr
             .of(i)
@@ -142,12 +147,17 @@ pub fn voronoi_density_ratio(
             .filter(|&j| ps.kind[j] == Kind::Fluid)
             .map(|j| [ps.pos[j][0] - xi[0], ps.pos[j][1] - xi[1]]);
         if let Some(a) = voronoi::cell_area(fluid, half) {
-            vol += ps.vol[i];
-            area += a;
-            count += 1;
+            let sets = if flagged.get(i).copied().unwrap_or(false) {
+                2
+            } else {
+                1
+            };
+            for s in &mut sums[..sets] {
+                *s = (s.0 + ps.vol[i], s.1 + a, s.2 + 1);
+            }
         }
     }
-    (count > 0 && area > 0.0).then(|| (vol / area, count))
+    sums.map(|(vol, area, count)| (count > 0 && area > 0.0).then(|| (vol / area, count)))
 }
 
 /// A fluid particle that is not where water can be.
@@ -339,7 +349,8 @@ impl Monitor {
         let reach = CELL_REACH * ps.dx;
         self.grid.build(&ps.pos, reach);
         self.cells.rebuild(&self.grid, &ps.pos, reach);
-        if let Some((a, closed)) = voronoi_density_ratio(ps, &self.cells, None) {
+        let [all, interior] = voronoi_density_ratios(ps, &self.cells, &ws.interior);
+        if let Some((a, closed)) = all {
             let c = (a - 1.0).abs();
             if c > self.worst_area_change {
                 self.worst_area_change = c;
@@ -347,7 +358,7 @@ impl Monitor {
                 self.worst_ratio = a;
             }
         }
-        if let Some((a, _)) = voronoi_density_ratio(ps, &self.cells, Some(&ws.interior)) {
+        if let Some((a, _)) = interior {
             self.worst_interior_area_change = self.worst_interior_area_change.max((a - 1.0).abs());
         }
         if let Some((a, interior)) =
@@ -439,13 +450,13 @@ mod tests {
     fn voronoi_ratio_reads_the_lattice_and_a_uniform_compression_exactly() {
         let dx = 0.01;
         let ps = lattice(30, dx, dx, dx * dx, |_| [0.0; 2]);
-        let (a, closed) = voronoi_density_ratio(&ps, &lists(&ps, CELL_REACH * dx), None).unwrap();
+        let (a, closed) = voronoi_density_ratio(&ps, &lists(&ps, CELL_REACH * dx)).unwrap();
         assert!((a - 1.0).abs() < 1e-12, "{a}");
         // the edge particles' cells are open
         assert_eq!(closed, 28 * 28);
         // the same particles 2 % closer along x: 2 % less area
         let ps = lattice(30, 0.98 * dx, dx, dx * dx, |_| [0.0; 2]);
-        let (a, _) = voronoi_density_ratio(&ps, &lists(&ps, CELL_REACH * dx), None).unwrap();
+        let (a, _) = voronoi_density_ratio(&ps, &lists(&ps, CELL_REACH * dx)).unwrap();
         assert!((a - 1.0 / 0.98).abs() < 1e-12, "{a}");
     }
 
@@ -467,7 +478,7 @@ mod tests {
         let ordered = lattice(n, dx, dx, dx * dx, |_| [0.0; 2]);
         let disordered = lattice(n, dx, dx, dx * dx, |k| offsets[k]);
         let (a, _) =
-            voronoi_density_ratio(&disordered, &lists(&disordered, CELL_REACH * dx), None).unwrap();
+            voronoi_density_ratio(&disordered, &lists(&disordered, CELL_REACH * dx)).unwrap();
         assert!((a - 1.0).abs() < 3e-3, "Voronoi ratio {a}");
         // the kernel sum over the particles whose support lies inside the block
         let kernel = Kernel::new(crate::case::KernelKind::WendlandC2, 1.3 * dx);

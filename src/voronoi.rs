@@ -55,11 +55,10 @@ impl Polygon {
         }
         let c = 0.5 * dd;
         let side = |p: [f64; 2]| p[0] * d[0] + p[1] * d[1] - c;
+        let (a, b) = self.buf.split_at_mut(1);
         let (from, to) = if self.cur == 0 {
-            let (a, b) = self.buf.split_at_mut(1);
             (&a[0], &mut b[0])
         } else {
-            let (a, b) = self.buf.split_at_mut(1);
             (&b[0], &mut a[0])
         };
         let (mut m, mut reach2) = (0, 0.0f64);

@@ -88,10 +88,11 @@ pub mod defaults {
     /// `pressure.density_measure`: Voronoi cells where they close. Measured on the hard cases
     /// (2026-12-22, README *Hard cases*): against the seed's kernel sum the water's area is
     /// kept 2–4× better (the 150° overhang 0.34 % against 1.31 %) and the energy made up falls
-    /// 1.5–5× (the sloshing tank 6.3e-3 against 2.4e-2 of ρgΣVy); at the CI resolution the
+    /// 1.5–7× (the sloshing tank 6.3–7.1e-3 against 2.4e-2 of ρgΣVy); at the CI resolution the
     /// run-ups come within 1.2 % of the references (11.7 % above at 90° with the kernel sum)
-    /// and the regular waves within 1 % of theory (2 %). It costs a quarter of a microsecond a
-    /// particle-step (the predicted-density stage 3.5× the kernel sum's).
+    /// and the regular waves within 1 % of theory (2 %). It costs about 0.2 µs a particle-step
+    /// (the predicted-density stage 3.5× the kernel sum's; the default square dam break 12 %
+    /// slower).
     pub const DENSITY_MEASURE: crate::case::DensityMeasure = crate::case::DensityMeasure::Voronoi;
     /// `pressure.centre_term`. Provisional: MLPG_R practice (interpolated centre value).
     pub const CENTRE_TERM: CentreTerm = CentreTerm::Interpolated;
