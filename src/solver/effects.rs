@@ -58,9 +58,10 @@ pub fn predict_viscosity(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
 
 /// Fickian particle shifting of Lind, Xu, Stansby & Rogers (2012), with the diffusion
 /// coefficient of Skillen et al. (2013): δr_i = −D ∇C_i, D = A h |u_i| Δt, ∇C_i = Σ_j V_j ∇_iW_ij.
-/// On free-surface particles only the tangential part is kept, δr ← (I − n⊗n)δr with
-/// n = −∇C/|∇C| (Lind et al. 2012), so the surface is not pushed outward. Shifts are capped at
-/// 0.2h. Fields are not Taylor-corrected after the shift (the pressure is solved afresh each
+/// Free-surface particles are not shifted, so the surface is not pushed outward. (Lind et al.
+/// keep the tangential part there, δr ← (I − n⊗n)δr; with the normal taken from ∇C itself,
+/// n = −∇C/|∇C|, as this function did until 2026-12-22, that part is zero to round-off, so
+/// the projection only cost its neighbour loop.) Shifts are capped at 0.2h. Fields are not Taylor-corrected after the shift (the pressure is solved afresh each
 /// step; the velocity correction of Xu et al. 2009 eq. 34 is left out, a small O(δr) error).
 pub fn shift(
     ps: &mut Particles,
@@ -89,7 +90,7 @@ pub fn shift(
     deltas.par_iter_mut().enumerate().for_each(|(i, out)| {
         let pos = pos_r;
         *out = 'shift: {
-            if kind[i] != Kind::Fluid {
+            if kind[i] != Kind::Fluid || fs[i] {
                 break 'shift [0.0; 2];
             }
             let xi = pos[i];
@@ -107,14 +108,6 @@ pub fn shift(
             }
             let dcoef = coefficient * k.h * norm(vel[i]) * dt;
             let mut dr = [-dcoef * gc[0], -dcoef * gc[1]];
-            if fs[i] {
-                let g = norm(gc);
-                if g > 0.0 {
-                    let n = [-gc[0] / g, -gc[1] / g];
-                    let dn = dot(dr, n);
-                    dr = [dr[0] - dn * n[0], dr[1] - dn * n[1]];
-                }
-            }
             let len = norm(dr);
             if len > cap {
                 dr = [dr[0] * cap / len, dr[1] * cap / len];
