@@ -476,13 +476,13 @@ fn defaults_fill_a_minimal_case() {
     assert_eq!(s.particles.boundary_layers, 5);
 }
 
-/// The density term's weight follows the time-step factor above the default CFL unless the
-/// case sets it: max(0.1, 0.5 × CFL) (src/case/validate.rs, `defaults::GAMMA_PER_CFL`).
+/// The density term's weight follows the time-step factor unless the case sets it: 0.5 × CFL
+/// (src/case/validate.rs, `defaults::GAMMA_PER_CFL`), the seed's 0.1 at the default CFL.
 #[test]
 fn the_default_gamma_follows_the_cfl_and_a_given_gamma_is_kept() {
     assert_eq!(ok(MINIMAL, &[]).pressure.gamma, 0.1);
     assert_eq!(ok(MINIMAL, &["time.cfl=0.4"]).pressure.gamma, 0.2);
-    assert_eq!(ok(MINIMAL, &["time.cfl=0.1"]).pressure.gamma, 0.1);
+    assert_eq!(ok(MINIMAL, &["time.cfl=0.1"]).pressure.gamma, 0.05);
     assert_eq!(ok(MINIMAL, &["time.cfl=1.0"]).pressure.gamma, 0.5);
     let set = ok(MINIMAL, &["time.cfl=0.4", "pressure.gamma=0.1"]);
     assert_eq!(set.pressure.gamma, 0.1);

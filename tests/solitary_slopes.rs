@@ -144,3 +144,55 @@ fn solitary_wave_on_30_90_and_150_degree_slopes() {
         }
     }
 }
+
+/// The 90° tank at the ladder's coarsest rung (d/5) and smallest time-step factor (CFL 0.1,
+/// `time.dt_max` 0.005 s as `benches/ladder.py` scales it), its full 9 s. With the density
+/// term's γ at the seed's 0.1 at this step, the Voronoi cells' correction turned into velocity
+/// noise and the 2 m gauge read water rising to 0.069 m between 7.1 and 7.8 s, 39 % above the
+/// crest, where no wave is (the reflection from the wall arrives after the run's end). With
+/// the default γ = 0.5 × CFL the gauge reads the incident crest (0.047 m at 2.67 s) and
+/// nothing higher (README, *The density term's weight*).
+#[test]
+fn the_coarse_tank_at_small_steps_shows_only_the_incident_crest_at_the_gauge() {
+    let scene = case::load(
+        Path::new("cases/solitary_slope_90.toml"),
+        &[
+            "particles.spacing=0.05".into(),
+            "time.cfl=0.1".into(),
+            "time.dt_max=0.005".into(),
+            "output.snapshots=[]".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(scene.pressure.gamma, 0.05, "the default γ at CFL 0.1");
+    let end = scene.time.end;
+    let k = scene
+        .sensors
+        .iter()
+        .position(|s| s.name == "gauge_2m")
+        .unwrap();
+    let mut sim = Simulation::new(scene);
+    let mut highest = (0.0, f64::NEG_INFINITY);
+    sim.run_until(end, |_, r| {
+        let eta = r.readings[k].unwrap();
+        if eta > highest.1 {
+            highest = (r.time, eta);
+        }
+    })
+    .unwrap_or_else(|e| panic!("d/5 tank at CFL 0.1: {e}"));
+    eprintln!(
+        "d/5 tank at CFL 0.1: highest water at the 2 m gauge {:.4} m at t = {:.3} s (H = 0.05 m)",
+        highest.1, highest.0
+    );
+    assert!(
+        (highest.1 - 0.05).abs() <= 0.1 * 0.05,
+        "the 2 m gauge read {:.4} m at t = {:.3} s: more than 10 % from the crest H = 0.05 m",
+        highest.1,
+        highest.0
+    );
+    assert!(
+        highest.0 < 4.0,
+        "the highest water passed the gauge at t = {:.3} s, not with the incident crest",
+        highest.0
+    );
+}

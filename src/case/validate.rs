@@ -57,18 +57,22 @@ pub mod defaults {
     /// `pressure.integration_points`, M points on the Rankine circle. Provisional: to be
     /// measured (accuracy of the circle integral against cost).
     pub const INTEGRATION_POINTS: usize = 8;
-    /// `pressure.gamma`, density-invariance blend γ (dimensionless), by default raised in
-    /// proportion to the time-step factor above the default CFL: γ = max(`GAMMA`,
-    /// `GAMMA_PER_CFL` × `time.cfl`), the seed's 0.1 up to CFL 0.2 and 0.2 at CFL 0.4. The
-    /// density term removes a fraction of about γ of the density error a step, while the error
-    /// a step brings in grows with the step (the water moves C h a step), so a fixed γ lets the
-    /// steady compression grow with C. Measured (`benches/results/gamma_cfl.md`): the d/40
-    /// solitary tank at CFL 0.4 collapsed at t = 2.47 s with γ = 0.1 and runs to 9 s with 0.2;
-    /// below CFL 0.2, γ = 0.5 C bought nothing that was not run-to-run noise, so the seed's
-    /// value stays the floor.
+    /// `pressure.gamma`, density-invariance blend γ (dimensionless), by default in proportion
+    /// to the time-step factor: γ = `GAMMA_PER_CFL` × `time.cfl`, the seed's 0.1 at the
+    /// default CFL 0.2. The density term removes a fraction of about γ of the density error a
+    /// step, so it acts at a rate of about γ/Δt, and Δt is in proportion to C:
+    /// * above the default CFL the error a step brings in grows with the step (the water moves
+    ///   C h a step), and a fixed γ lets the steady compression grow with C. Measured
+    ///   (`benches/results/gamma_cfl.md`): the d/40 solitary tank at CFL 0.4 collapsed at
+    ///   t = 2.47 s with γ = 0.1 and runs to 9 s with 0.2;
+    /// * below it a fixed γ corrects ever faster as the step shrinks. The Voronoi cells'
+    ///   errors carry the particles' disorder, cell by cell, and at γ = 0.1 and CFL 0.1 their
+    ///   correction became velocity noise: the d/5 solitary tank read a crest 39 % high at
+    ///   the 2 m gauge and the a/80 square dam break's shifted front error rose to 0.209
+    ///   (0.080 with the kernel-sum term). With γ = 0.05 they read −5.2 % and 0.096 (README,
+    ///   *The density term's weight*). Until 2026-12-22 the seed's 0.1 was the floor.
     pub const GAMMA_PER_CFL: f64 = 0.5;
-    /// The seed's γ: the default at and below the default CFL (and where `time.cfl` is itself
-    /// invalid).
+    /// The seed's γ, where `time.cfl` is itself invalid (the case is refused then anyway).
     pub const GAMMA: f64 = 0.1;
     /// `pressure.smoothing`: MLS smoothing of the solved pressure of interior fluid particles
     /// before the corrector, as the MLPG_R code does (`PRESSURE_SMOOTH_SHA`). On by default:
@@ -788,10 +792,7 @@ fn pressure(c: &mut Checker, p: Option<&RawPressure>, cfl: Option<f64>) -> Optio
     };
     let gamma = c.real(
         "pressure.gamma",
-        get(
-            |p| p.gamma,
-            cfl.map_or(d::GAMMA, |c| d::GAMMA.max(d::GAMMA_PER_CFL * c)),
-        ),
+        get(|p| p.gamma, cfl.map_or(d::GAMMA, |c| d::GAMMA_PER_CFL * c)),
         closed_open(0.0, 1.0),
     );
     let centre_term = match p.and_then(|p| p.centre_term) {
