@@ -144,10 +144,12 @@ fn dam_break_to_t_10_stays_finite_and_contained() {
 }
 
 /// Known failure (README, "Hard cases"): after the far wall the water is a sheet a few
-/// particles thick that breaks up; its closed Voronoi cells span 27 % more area than their
-/// particles' volume at t = 0.61 s (153 of the 400), and the collapse gains 1.2 % of ρgΣVy.
+/// particles thick that breaks up; its closed Voronoi cells span 21–24 % more area than
+/// their particles' volume (23.5 % at t = 0.57 s, over 158 of the 400), and the energy rises
+/// 1.8e-3 to 3.1e-3 of ρgΣVy above the work (none) from run to run (27 % and 1.2e-2 with the
+/// kernel-sum density term).
 #[test]
-#[ignore = "known failure: volume (the breaking sheet's cells 27 % expanded) and energy (+1.2 % of the potential energy during the collapse); README, Hard cases"]
+#[ignore = "known failure: volume (the breaking sheet's cells 21-24 % expanded) and energy (up to 3.1e-3 of the potential energy); README, Hard cases"]
 fn dam_break_to_t_10_volume_and_energy() {
     dam_break(Judge::All);
 }
@@ -210,13 +212,14 @@ fn fast_piston_at_half_the_celerity_stays_finite_and_contained() {
 
 /// Known failure (README, "Hard cases"), since walls with water a fraction of a spacing in
 /// front of them stand for water in the free-surface test: while the piston first draws back
-/// (t = 0.63–0.78 s) the energy rises to 1.9e-3 of ρgΣVy above the work put in. It passed
-/// before (3.7e-4) because the first column of water, 0.6–0.8Δx from the retreating face, was
-/// then taken for surface and the pressure at the face's foot swung between 43 Pa and
-/// 12.8 kPa for eight steps, and the excess fell to −2.2e-3. The water also expands by
-/// 4.1 % (Voronoi cells, at t = 5.7 s; 1.6 % of the clearly interior water).
+/// (t = 0.63–0.78 s) the energy rises to 1.3e-3 of ρgΣVy above the work put in (1.9e-3 with
+/// the kernel-sum density term). It passed before (3.7e-4) because the first column of
+/// water, 0.6–0.8Δx from the retreating face, was then taken for surface and the pressure at
+/// the face's foot swung between 43 Pa and 12.8 kPa for eight steps, and the excess fell to
+/// −2.2e-3. The water also expands by 1.3 % (Voronoi cells, at t = 3.6 s; 0.4 % of the
+/// clearly interior water; 4.1 % with the kernel-sum term).
 #[test]
-#[ignore = "known failure: energy 1.9e-3 of the potential energy above the work in while the piston first draws back; area 4.1 % expanded (README, Hard cases)"]
+#[ignore = "known failure: energy 1.3e-3 of the potential energy above the work in while the piston first draws back; area 1.3 % expanded (README, Hard cases)"]
 fn fast_piston_at_half_the_celerity_volume_and_energy() {
     fast_piston(Judge::All);
 }
@@ -238,13 +241,13 @@ fn sloshing_near_resonance_stays_finite_and_contained() {
     sloshing(Judge::Stability);
 }
 
-/// Known failure (README, "Hard cases"): particle shifting lifts the water's potential
-/// energy, by 25.8 J/m against 6.3 J/m of work in (the energy ledger; without shifting the
-/// same tank gains 30× less, but the full-amplitude run then collapses), and the water
-/// expands by 4.0 % (Voronoi cells, at t = 8.2 s; 1.9 % of the clearly interior water,
-/// where the kernel sum reads 1.1 %).
+/// Known failure (README, "Hard cases"): the energy rises 7.4e-3 of ρgΣVy above the work put
+/// in (particle shifting lifts the water by 23.3 J/m against 6.7 J/m of work in, the energy
+/// ledger, and the pressure step takes most of it back; without shifting the tank collapses),
+/// and the water expands by 1.7–1.9 % (Voronoi cells; 0.6–0.7 % of the clearly interior
+/// water; 4.0 % with the kernel-sum density term).
 #[test]
-#[ignore = "known failure: energy above the work in, from particle shifting; area 4.0 % expanded (README, Hard cases)"]
+#[ignore = "known failure: energy 7.4e-3 of the potential energy above the work in; area 1.7-1.9 % expanded (README, Hard cases)"]
 fn sloshing_near_resonance_volume_and_energy() {
     sloshing(Judge::All);
 }
