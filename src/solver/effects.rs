@@ -61,8 +61,9 @@ pub fn predict_viscosity(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock
 /// Free-surface particles are not shifted, so the surface is not pushed outward. (Lind et al.
 /// keep the tangential part there, δr ← (I − n⊗n)δr; with the normal taken from ∇C itself,
 /// n = −∇C/|∇C|, as this function did until 2026-12-22, that part is zero to round-off, so
-/// the projection only cost its neighbour loop.) Shifts are capped at 0.2h. Fields are not Taylor-corrected after the shift (the pressure is solved afresh each
-/// step; the velocity correction of Xu et al. 2009 eq. 34 is left out, a small O(δr) error).
+/// the projection only cost its neighbour loop.) Shifts are capped at 0.2h. Fields are not
+/// Taylor-corrected after the shift (the pressure is solved afresh each step; the velocity
+/// correction of Xu et al. 2009 eq. 34 is left out, a small O(δr) error).
 pub fn shift(
     ps: &mut Particles,
     ws: &mut Workspace,
