@@ -6,7 +6,7 @@ use crate::diagnostics;
 use crate::geometry;
 use crate::particles::{Kind, Particles};
 use crate::sensors::Sensor;
-use crate::solver::effects::{DtLimit, time_step};
+use crate::solver::effects::{DtLimit, StepSize, time_step};
 use crate::solver::pipeline::{Pipeline, StageFailure};
 use crate::solver::{Clock, Config, Workspace};
 use crate::wavemaker::{PistonMotion, PistonState};
@@ -291,8 +291,9 @@ impl Simulation {
     /// input's horizon (the ROS 2 node in lockstep) asks this before stepping, so its steps
     /// are the ones an unconstrained run takes.
     pub fn next_step_end(&self, t_target: f64) -> f64 {
-        let (dt, dt_limit) = time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
-        if dt_limit == DtLimit::Target {
+        let StepSize { dt, limit, .. } =
+            time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
+        if limit == DtLimit::Target {
             t_target
         } else {
             self.t + dt
@@ -314,11 +315,16 @@ impl Simulation {
 
     fn step_in_pool(&mut self, t_target: f64) -> Result<StepReport, StepError> {
         let start = Instant::now();
-        let (dt, dt_limit) = time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
+        let StepSize {
+            dt,
+            limit: dt_limit,
+            flow_dt,
+        } = time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
         let clock = Clock {
             t: self.t,
             dt,
             step: self.step + 1,
+            gamma: self.cfg.gamma * (dt / flow_dt).min(1.0),
         };
         self.last_good.clone_from(&self.ps);
         let fail = |stage: String, failure: StageFailure| StepError {

@@ -145,6 +145,37 @@ fn solitary_wave_on_30_90_and_150_degree_slopes() {
     }
 }
 
+/// The highest water the 2 m gauge of the 90° tank at d/5 reads over its full 9 s, as
+/// (time, η): stepped freely, or, with `every`, to targets that far apart, as a
+/// co-simulation master steps it (`Simulation::run_until` to each communication point).
+fn highest_at_gauge(sets: &[&str], every: Option<f64>) -> (f64, f64) {
+    let mut all = vec![
+        "particles.spacing=0.05".to_string(),
+        "output.snapshots=[]".to_string(),
+    ];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    let scene = case::load(Path::new("cases/solitary_slope_90.toml"), &all).unwrap();
+    let end = scene.time.end;
+    let k = scene
+        .sensors
+        .iter()
+        .position(|s| s.name == "gauge_2m")
+        .unwrap();
+    let mut sim = Simulation::new(scene);
+    let mut highest = (0.0, f64::NEG_INFINITY);
+    while sim.time() < end - 1e-12 {
+        let target = every.map_or(end, |h| (sim.time() + h).min(end));
+        sim.run_until(target, |_, r| {
+            let eta = r.readings[k].unwrap();
+            if eta > highest.1 {
+                highest = (r.time, eta);
+            }
+        })
+        .unwrap_or_else(|e| panic!("d/5 tank {sets:?}, targets every {every:?} s: {e}"));
+    }
+    highest
+}
+
 /// The 90° tank at the ladder's coarsest rung (d/5) and smallest time-step factor (CFL 0.1,
 /// `time.dt_max` 0.005 s as `benches/ladder.py` scales it), its full 9 s. With the density
 /// term's γ at the seed's 0.1 at this step, the Voronoi cells' correction turned into velocity
@@ -156,43 +187,54 @@ fn solitary_wave_on_30_90_and_150_degree_slopes() {
 fn the_coarse_tank_at_small_steps_shows_only_the_incident_crest_at_the_gauge() {
     let scene = case::load(
         Path::new("cases/solitary_slope_90.toml"),
-        &[
-            "particles.spacing=0.05".into(),
-            "time.cfl=0.1".into(),
-            "time.dt_max=0.005".into(),
-            "output.snapshots=[]".into(),
-        ],
+        &["time.cfl=0.1".into()],
     )
     .unwrap();
     assert_eq!(scene.pressure.gamma, 0.05, "the default γ at CFL 0.1");
-    let end = scene.time.end;
-    let k = scene
-        .sensors
-        .iter()
-        .position(|s| s.name == "gauge_2m")
-        .unwrap();
-    let mut sim = Simulation::new(scene);
-    let mut highest = (0.0, f64::NEG_INFINITY);
-    sim.run_until(end, |_, r| {
-        let eta = r.readings[k].unwrap();
-        if eta > highest.1 {
-            highest = (r.time, eta);
-        }
-    })
-    .unwrap_or_else(|e| panic!("d/5 tank at CFL 0.1: {e}"));
+    let highest = highest_at_gauge(&["time.cfl=0.1", "time.dt_max=0.005"], None);
     eprintln!(
         "d/5 tank at CFL 0.1: highest water at the 2 m gauge {:.4} m at t = {:.3} s (H = 0.05 m)",
         highest.1, highest.0
     );
+    assert_incident_crest(highest, "at CFL 0.1");
+}
+
+/// The same tank at the default CFL, stepped as a co-simulation master at 200 Hz steps it (the
+/// FMU's `DoStep`, `Simulation::run_until` to every communication point 5 ms apart): its own
+/// step is `time.dt_max` = 10 ms, so every step is cut in half to land on a target. The density
+/// term removes about γ of the density error a step; at the case's γ in every cut step it
+/// corrected twice as fast per second, and the gauge read 0.069 m at 7.83 s, 39 % above the
+/// crest (0.140 m at 500 Hz, 0.249 m at 1 kHz). Its weight now scales with the step
+/// (`Clock::gamma`), and the stepped tank reads the crest the free one does.
+#[test]
+fn a_tank_stepped_to_close_targets_shows_the_crest_the_free_tank_does() {
+    let free = highest_at_gauge(&[], None);
+    let stepped = highest_at_gauge(&[], Some(0.005));
+    eprintln!(
+        "d/5 tank: highest water at the 2 m gauge {:.4} m at t = {:.3} s stepped freely, \
+         {:.4} m at t = {:.3} s to targets every 5 ms",
+        free.1, free.0, stepped.1, stepped.0
+    );
+    assert_incident_crest(stepped, "to targets every 5 ms");
+    assert!(
+        (stepped.1 - free.1).abs() <= 0.02 * 0.05,
+        "the crest stepped to targets, {:.4} m, is more than 2 % of H from the free run's {:.4} m",
+        stepped.1,
+        free.1
+    );
+}
+
+/// The highest gauge reading must be the incident crest: within 10 % of H = 0.05 m, before 4 s.
+fn assert_incident_crest(highest: (f64, f64), run: &str) {
     assert!(
         (highest.1 - 0.05).abs() <= 0.1 * 0.05,
-        "the 2 m gauge read {:.4} m at t = {:.3} s: more than 10 % from the crest H = 0.05 m",
+        "{run}: the 2 m gauge read {:.4} m at t = {:.3} s: more than 10 % from the crest H = 0.05 m",
         highest.1,
         highest.0
     );
     assert!(
         highest.0 < 4.0,
-        "the highest water passed the gauge at t = {:.3} s, not with the incident crest",
+        "{run}: the highest water passed the gauge at t = {:.3} s, not with the incident crest",
         highest.0
     );
 }

@@ -230,6 +230,21 @@ pub enum DtLimit {
     Split,
 }
 
+/// A step's size, the limit that set it, and the step the flow's own limits ask for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSize {
+    /// The step, s.
+    pub dt: f64,
+    pub limit: DtLimit,
+    /// The step the flow's limits (CFL, viscous, body force) allow, s, not counting the 10 %
+    /// growth, `time.dt_max` or a target; `dt` where none of them applies. The density term's
+    /// weight scales with dt / flow_dt ([`crate::solver::Clock::gamma`]). The growth limit is
+    /// left out because it follows the previous step, which a front end's targets or
+    /// `time.dt_max` may have cut: a run stepped to targets and one stepped freely must see
+    /// the same flow_dt in the same state.
+    pub flow_dt: f64,
+}
+
 /// The adaptive time step: Δt = min(dt_max, C h/|u|max, 0.125 h²/ν, 0.25 √(h/|g − a|max))
 /// (METHOD.md §1.6; a the acceleration of a swaying tank, see [`Config::body_force`]),
 /// growing by at most 10 % a step, and shortened to land on `t_target`: a target within one
@@ -241,12 +256,16 @@ pub fn time_step(
     prev_dt: Option<f64>,
     t: f64,
     t_target: f64,
-) -> (f64, DtLimit) {
+) -> StepSize {
     let h = cfg.kernel.h;
     let umax = ps.vel.par_iter().map(|v| norm(*v)).reduce(|| 0.0, f64::max);
     let mut dt = cfg.dt_max;
     let mut why = DtLimit::Maximum;
+    let mut flow_dt = f64::INFINITY;
     let mut limit = |v: f64, w: DtLimit| {
+        if w != DtLimit::Growth {
+            flow_dt = flow_dt.min(v);
+        }
         if v < dt {
             dt = v;
             why = w;
@@ -274,7 +293,11 @@ pub fn time_step(
         dt = 0.5 * left;
         why = DtLimit::Split;
     }
-    (dt, why)
+    StepSize {
+        dt,
+        limit: why,
+        flow_dt: if flow_dt.is_finite() { flow_dt } else { dt },
+    }
 }
 
 /// The particle collision model of the MLPG_R code (Ma & Zhou 2009; `collision_v1.f95`):
@@ -472,9 +495,9 @@ mod tests {
                 crate::case::load(std::path::Path::new("cases/sloshing.toml"), &sets).unwrap();
             let cfg = Config::from_scene(&scene);
             let ps = crate::geometry::build(&scene);
-            let (dt, why) = time_step(&ps, &cfg, None, 0.0, 100.0);
-            assert_eq!(why, DtLimit::BodyForce);
-            dt
+            let step = time_step(&ps, &cfg, None, 0.0, 100.0);
+            assert_eq!(step.limit, DtLimit::BodyForce);
+            step.dt
         };
         let period: f64 = 1.2;
         let omega = 2.0 * std::f64::consts::PI / period;

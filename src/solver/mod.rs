@@ -135,6 +135,14 @@ pub struct Clock {
     pub dt: f64,
     /// Number of this step (1 for the first).
     pub step: u64,
+    /// Weight γ of the density-invariance term in this step (seed Eq. 3): the case's
+    /// `pressure.gamma` × Δt / Δt_flow, where Δt_flow is the step the flow's own limits ask for
+    /// ([`effects::StepSize::flow_dt`]). The term removes about γ of the density error a step,
+    /// so at a fixed γ a step cut short by `time.dt_max` or by a landing on a co-simulation
+    /// target would correct faster per second, and a Voronoi cell's error then turns into
+    /// velocity noise (docs/hard_cases.md); scaled, the rate per second is the same however
+    /// the step was cut.
+    pub gamma: f64,
 }
 
 /// Per-step scratch shared by the stages; sized once, reused every step.

@@ -233,7 +233,7 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
                         *b = 0.0;
                     }
                     Kind::Fluid => {
-                        *b = rankine_row(ps, ws_ref, cfg, dt, i, sc, entries);
+                        *b = rankine_row(ps, ws_ref, cfg, dt, clock.gamma, i, sc, entries);
                         if !diagonal_is_sound(&entries[start..], i) {
                             entries.truncate(start);
                             entries.push((i as u32, scale_dirichlet));
@@ -415,11 +415,14 @@ fn diagonal_is_sound(row: &[(u32, f64)], i: usize) -> bool {
 }
 
 /// The scaled Rankine-source row of interior fluid particle `i`; returns its right-hand side.
+/// `gamma` is the step's density-term weight ([`Clock::gamma`]).
+#[allow(clippy::too_many_arguments)]
 fn rankine_row(
     ps: &Particles,
     ws: &Workspace,
     cfg: &Config,
     dt: f64,
+    gamma: f64,
     i: usize,
     sc: &mut Scratch,
     row: &mut Vec<(u32, f64)>,
@@ -486,8 +489,8 @@ fn rankine_row(
             .map(|(&j, &c)| (j, c * scale)),
     );
     // (4/R²)(1−γ)(ρ/Δt)(R/(2M))Σ_k u*_k·n_k = (1−γ)(ρ/Δt)(2/(R M))Σ_k u*_k·n_k
-    let mut b = (1.0 - cfg.gamma) * (cfg.rho0 / dt) * 2.0 / (r * m as f64) * div;
-    if cfg.gamma > 0.0 {
+    let mut b = (1.0 - gamma) * (cfg.rho0 / dt) * 2.0 / (r * m as f64) * div;
+    if gamma > 0.0 {
         // Near the surface the kernel sum is truncated, so a density ratio below 1 there is
         // not an expansion; a ratio above 1 is compression wherever it is.
         let kernel = if ws.interior[i] {
@@ -508,7 +511,7 @@ fn rankine_row(
         } else {
             kernel
         };
-        b += cfg.gamma * cfg.rho0 * err / (dt * dt);
+        b += gamma * cfg.rho0 * err / (dt * dt);
     }
     b
 }

@@ -87,7 +87,16 @@ fn apply_row(
     f: impl Fn([f64; 2]) -> f64,
 ) -> (f64, f64) {
     let mut row = Vec::new();
-    let b = rankine_row(ps, ws, cfg, 1e-3, i, &mut Scratch::default(), &mut row);
+    let b = rankine_row(
+        ps,
+        ws,
+        cfg,
+        1e-3,
+        cfg.gamma,
+        i,
+        &mut Scratch::default(),
+        &mut row,
+    );
     (row.iter().map(|&(j, c)| c * f(ps.pos[j as usize])).sum(), b)
 }
 
@@ -182,7 +191,16 @@ fn interior_rows_sum_to_zero() {
         let ws = setup(&ps, &cfg);
         let i = centre_particle(&ps);
         let mut row = Vec::new();
-        rankine_row(&ps, &ws, &cfg, 1e-3, i, &mut Scratch::default(), &mut row);
+        rankine_row(
+            &ps,
+            &ws,
+            &cfg,
+            1e-3,
+            cfg.gamma,
+            i,
+            &mut Scratch::default(),
+            &mut row,
+        );
         let s: f64 = row.iter().map(|e| e.1).sum();
         let big = row.iter().map(|e| e.1.abs()).fold(0.0, f64::max);
         assert!(
@@ -250,6 +268,7 @@ fn a_cluster_that_no_surface_row_reaches_is_anchored_at_its_top_and_solved() {
         t: 0.0,
         dt: 1e-3,
         step: 1,
+        gamma: cfg.gamma,
     };
     ws.v_old = vec![[0.0; 2]; ps.len()];
     wall_values(&ps, &mut ws, &cfg, &clock);
@@ -336,6 +355,7 @@ fn voronoi_density_reads_disorder_as_rest_and_compression_as_compression() {
         t: 0.0,
         dt: 1e-3,
         step: 1,
+        gamma: cfg.gamma,
     };
     let ps = cloud(dx, 3);
     let mut ws = setup(&ps, &cfg);
