@@ -318,13 +318,13 @@ impl Simulation {
         let StepSize {
             dt,
             limit: dt_limit,
-            flow_dt,
+            uncut_dt,
         } = time_step(&self.ps, &self.cfg, self.dt_prev, self.t, t_target);
         let clock = Clock {
             t: self.t,
             dt,
             step: self.step + 1,
-            gamma: self.cfg.gamma * (dt / flow_dt).min(1.0),
+            gamma: self.cfg.gamma * (dt / uncut_dt).min(1.0),
         };
         self.last_good.clone_from(&self.ps);
         let fail = |stage: String, failure: StageFailure| StepError {

@@ -205,7 +205,9 @@ fn the_coarse_tank_at_small_steps_shows_only_the_incident_crest_at_the_gauge() {
 /// term removes about γ of the density error a step; at the case's γ in every cut step it
 /// corrected twice as fast per second, and the gauge read 0.069 m at 7.83 s, 39 % above the
 /// crest (0.140 m at 500 Hz, 0.249 m at 1 kHz). Its weight now scales with the step
-/// (`Clock::gamma`), and the stepped tank reads the crest the free one does.
+/// (`Clock::gamma`), and the stepped tank reads the crest the free one does (at 500 Hz and
+/// 1 kHz a late rise of 22 and 36 % is left, from something else that adds up with the
+/// number of steps: README, *The density term's weight*).
 #[test]
 fn a_tank_stepped_to_close_targets_shows_the_crest_the_free_tank_does() {
     let free = highest_at_gauge(&[], None);

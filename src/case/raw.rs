@@ -45,7 +45,7 @@
 //! [pressure]                 # whole table optional
 //! rankine_radius = 0.5       # R_I / spacing, default 0.5 (provisional), in (0, 1]
 //! integration_points = 8     # M, default 8 (provisional), integer in [4, 64]
-//! gamma = 0.1                # default 0.5 × time.cfl: the seed's 0.1 at the default CFL 0.2, in [0, 1)
+//! gamma = 0.1                # default 0.5 × time.cfl: the seed's 0.1 at the default CFL 0.2, in [0, 1); a step cut short to land on a target takes γ × Δt/Δt_uncut
 //! centre_term = "interpolated"   # "interpolated" | "particle", default interpolated
 //! surface_condition = "extrapolated"  # p = 0 half a spacing beyond the surface particles
 //!                                # ("extrapolated", default) or at their centres ("centre")

@@ -71,6 +71,9 @@ pub mod defaults {
     ///   the 2 m gauge and the a/80 square dam break's shifted front error rose to 0.209
     ///   (0.080 with the kernel-sum term). With γ = 0.05 they read −5.2 % and 0.096 (README,
     ///   *The density term's weight*). Until 2026-12-22 the seed's 0.1 was the floor.
+    ///
+    /// This is the weight of a step the case's rules set; a step cut shorter to land on a
+    /// target takes it in proportion ([`crate::solver::Clock::gamma`]).
     pub const GAMMA_PER_CFL: f64 = 0.5;
     /// The seed's γ, where `time.cfl` is itself invalid (the case is refused then anyway).
     pub const GAMMA: f64 = 0.1;

@@ -230,19 +230,17 @@ pub enum DtLimit {
     Split,
 }
 
-/// A step's size, the limit that set it, and the step the flow's own limits ask for.
+/// A step's size, the limit that set it, and the step the case's rules ask for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepSize {
     /// The step, s.
     pub dt: f64,
     pub limit: DtLimit,
-    /// The step the flow's limits (CFL, viscous, body force) allow, s, not counting the 10 %
-    /// growth, `time.dt_max` or a target; `dt` where none of them applies. The density term's
-    /// weight scales with dt / flow_dt ([`crate::solver::Clock::gamma`]). The growth limit is
-    /// left out because it follows the previous step, which a front end's targets or
-    /// `time.dt_max` may have cut: a run stepped to targets and one stepped freely must see
-    /// the same flow_dt in the same state.
-    pub flow_dt: f64,
+    /// The step the case's rules give before a target cuts it (`time.dt_max`, CFL, viscous,
+    /// body force, growth), s: `dt` unless the limit is [`DtLimit::Target`] or
+    /// [`DtLimit::Split`]. The density term's weight scales with dt / uncut_dt
+    /// ([`crate::solver::Clock::gamma`]).
+    pub uncut_dt: f64,
 }
 
 /// The adaptive time step: Δt = min(dt_max, C h/|u|max, 0.125 h²/ν, 0.25 √(h/|g − a|max))
@@ -261,11 +259,7 @@ pub fn time_step(
     let umax = ps.vel.par_iter().map(|v| norm(*v)).reduce(|| 0.0, f64::max);
     let mut dt = cfg.dt_max;
     let mut why = DtLimit::Maximum;
-    let mut flow_dt = f64::INFINITY;
     let mut limit = |v: f64, w: DtLimit| {
-        if w != DtLimit::Growth {
-            flow_dt = flow_dt.min(v);
-        }
         if v < dt {
             dt = v;
             why = w;
@@ -284,6 +278,7 @@ pub fn time_step(
     if let Some(p) = prev_dt {
         limit(1.1 * p, DtLimit::Growth);
     }
+    let uncut_dt = dt;
     let left = t_target - t;
     if left <= dt * (1.0 + 1e-9) {
         dt = left;
@@ -296,7 +291,7 @@ pub fn time_step(
     StepSize {
         dt,
         limit: why,
-        flow_dt: if flow_dt.is_finite() { flow_dt } else { dt },
+        uncut_dt,
     }
 }
 
@@ -478,6 +473,39 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A step that a target cuts short reports the step the case's rules ask for beside it
+    /// (the density term's weight scales with their ratio); one that `time.dt_max` or the
+    /// growth limit sets is not cut.
+    #[test]
+    fn a_step_cut_short_by_a_target_reports_the_uncut_step() {
+        let scene = crate::case::load(
+            std::path::Path::new("cases/sloshing.toml"),
+            &["particles.spacing = 0.02".into(), "time.dt_max = 1.0".into()],
+        )
+        .unwrap();
+        let cfg = Config::from_scene(&scene);
+        let ps = crate::geometry::build(&scene);
+        let free = time_step(&ps, &cfg, None, 0.0, 100.0);
+        assert_eq!(free.limit, DtLimit::BodyForce);
+        assert_eq!(free.uncut_dt, free.dt);
+        let landing = time_step(&ps, &cfg, None, 0.0, 0.25 * free.dt);
+        assert_eq!(landing.limit, DtLimit::Target);
+        assert_eq!((landing.dt, landing.uncut_dt), (0.25 * free.dt, free.dt));
+        let split = time_step(&ps, &cfg, None, 0.0, 1.5 * free.dt);
+        assert_eq!(split.limit, DtLimit::Split);
+        assert_eq!((split.dt, split.uncut_dt), (0.75 * free.dt, free.dt));
+        let capped = Config {
+            dt_max: 0.5 * free.dt,
+            ..cfg.clone()
+        };
+        let capped = time_step(&ps, &capped, None, 0.0, 100.0);
+        assert_eq!(capped.limit, DtLimit::Maximum);
+        assert_eq!(capped.uncut_dt, capped.dt);
+        let grown = time_step(&ps, &cfg, Some(0.1 * free.dt), 0.0, 100.0);
+        assert_eq!(grown.limit, DtLimit::Growth);
+        assert_eq!(grown.uncut_dt, grown.dt);
     }
 
     /// A swaying tank's water feels g − a, not g: the body-force limit of the time step must

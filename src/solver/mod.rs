@@ -136,12 +136,13 @@ pub struct Clock {
     /// Number of this step (1 for the first).
     pub step: u64,
     /// Weight γ of the density-invariance term in this step (seed Eq. 3): the case's
-    /// `pressure.gamma` × Δt / Δt_flow, where Δt_flow is the step the flow's own limits ask for
-    /// ([`effects::StepSize::flow_dt`]). The term removes about γ of the density error a step,
-    /// so at a fixed γ a step cut short by `time.dt_max` or by a landing on a co-simulation
-    /// target would correct faster per second, and a Voronoi cell's error then turns into
-    /// velocity noise (docs/hard_cases.md); scaled, the rate per second is the same however
-    /// the step was cut.
+    /// `pressure.gamma` × Δt / Δt_uncut, Δt_uncut the step the case's rules gave before a
+    /// target cut it ([`effects::StepSize::uncut_dt`]): γ itself except in a step that lands
+    /// on a target (a co-simulation master's communication point, a snapshot, the end). The
+    /// term removes about γ of the density error a step, so with γ in every cut step a master
+    /// that communicates more often than the tank's own step made it correct faster per second,
+    /// and a Voronoi cell's error then turns into velocity noise (docs/hard_cases.md): the
+    /// physics must not depend on how often the tank is asked for its state.
     pub gamma: f64,
 }
 
