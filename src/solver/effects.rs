@@ -482,7 +482,10 @@ mod tests {
     fn a_step_cut_short_by_a_target_reports_the_uncut_step() {
         let scene = crate::case::load(
             std::path::Path::new("cases/sloshing.toml"),
-            &["particles.spacing = 0.02".into(), "time.dt_max = 1.0".into()],
+            &[
+                "particles.spacing = 0.02".into(),
+                "time.dt_max = 1.0".into(),
+            ],
         )
         .unwrap();
         let cfg = Config::from_scene(&scene);
