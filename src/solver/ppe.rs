@@ -233,7 +233,7 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
                         *b = 0.0;
                     }
                     Kind::Fluid => {
-                        *b = rankine_row(ps, ws_ref, cfg, dt, clock.gamma, i, sc, entries);
+                        *b = rankine_row(ps, ws_ref, cfg, clock, i, sc, entries);
                         if !diagonal_is_sound(&entries[start..], i) {
                             entries.truncate(start);
                             entries.push((i as u32, scale_dirichlet));
@@ -414,15 +414,13 @@ fn diagonal_is_sound(row: &[(u32, f64)], i: usize) -> bool {
     diag < -0.3 * off
 }
 
-/// The scaled Rankine-source row of interior fluid particle `i`; returns its right-hand side.
-/// `gamma` is the step's density-term weight ([`Clock::gamma`]).
-#[allow(clippy::too_many_arguments)]
+/// The scaled Rankine-source row of interior fluid particle `i` for the step `clock` (its Δt
+/// and density-term weight [`Clock::gamma`]); returns its right-hand side.
 fn rankine_row(
     ps: &Particles,
     ws: &Workspace,
     cfg: &Config,
-    dt: f64,
-    gamma: f64,
+    clock: &Clock,
     i: usize,
     sc: &mut Scratch,
     row: &mut Vec<(u32, f64)>,
@@ -488,6 +486,7 @@ fn rankine_row(
             .filter(|(_, c)| **c != 0.0)
             .map(|(&j, &c)| (j, c * scale)),
     );
+    let Clock { dt, gamma, .. } = *clock;
     // (4/R²)(1−γ)(ρ/Δt)(R/(2M))Σ_k u*_k·n_k = (1−γ)(ρ/Δt)(2/(R M))Σ_k u*_k·n_k
     let mut b = (1.0 - gamma) * (cfg.rho0 / dt) * 2.0 / (r * m as f64) * div;
     if gamma > 0.0 {

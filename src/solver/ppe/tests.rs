@@ -79,6 +79,16 @@ fn centre_particle(ps: &Particles) -> usize {
         .unwrap()
 }
 
+/// The step the tests assemble for: Δt = 1 ms, the case's γ.
+fn row_clock(cfg: &Config) -> Clock {
+    Clock {
+        t: 0.0,
+        dt: 1e-3,
+        step: 1,
+        gamma: cfg.gamma,
+    }
+}
+
 fn apply_row(
     ps: &Particles,
     cfg: &Config,
@@ -91,8 +101,7 @@ fn apply_row(
         ps,
         ws,
         cfg,
-        1e-3,
-        cfg.gamma,
+        &row_clock(cfg),
         i,
         &mut Scratch::default(),
         &mut row,
@@ -191,16 +200,8 @@ fn interior_rows_sum_to_zero() {
         let ws = setup(&ps, &cfg);
         let i = centre_particle(&ps);
         let mut row = Vec::new();
-        rankine_row(
-            &ps,
-            &ws,
-            &cfg,
-            1e-3,
-            cfg.gamma,
-            i,
-            &mut Scratch::default(),
-            &mut row,
-        );
+        let clock = row_clock(&cfg);
+        rankine_row(&ps, &ws, &cfg, &clock, i, &mut Scratch::default(), &mut row);
         let s: f64 = row.iter().map(|e| e.1).sum();
         let big = row.iter().map(|e| e.1.abs()).fold(0.0, f64::max);
         assert!(
@@ -264,12 +265,7 @@ fn a_cluster_that_no_surface_row_reaches_is_anchored_at_its_top_and_solved() {
     for i in 0..fluid {
         ws.v_star[i] = [ps.pos[i][0] - 0.5 * side, ps.pos[i][1] - 0.5 * side];
     }
-    let clock = Clock {
-        t: 0.0,
-        dt: 1e-3,
-        step: 1,
-        gamma: cfg.gamma,
-    };
+    let clock = row_clock(&cfg);
     ws.v_old = vec![[0.0; 2]; ps.len()];
     wall_values(&ps, &mut ws, &cfg, &clock);
     assemble(&ps, &mut ws, &cfg, &clock);
@@ -351,12 +347,7 @@ fn voronoi_density_reads_disorder_as_rest_and_compression_as_compression() {
     let mut cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
     cfg.gamma = 0.1;
     cfg.voronoi_density = true;
-    let clock = Clock {
-        t: 0.0,
-        dt: 1e-3,
-        step: 1,
-        gamma: cfg.gamma,
-    };
+    let clock = row_clock(&cfg);
     let ps = cloud(dx, 3);
     let mut ws = setup(&ps, &cfg);
     // the cloud's middle: away from its edge by more than the kernel support
