@@ -226,6 +226,23 @@ fn a_tank_stepped_to_close_targets_shows_the_crest_the_free_tank_does() {
     );
 }
 
+/// Known failure (README, *The density term's weight*, and *Status*): stepped to targets 1 ms
+/// apart, ten cut steps for each of its own, the tank's water spreads (its closed Voronoi
+/// cells 5.4 % larger than their particles by 8.4 s, 0.09 % freely) and the gauge reads
+/// 0.068 m at 7.26 s, 36 % above the crest. It is the small step, not the cut (freely at
+/// `time.dt_max` = 1 ms with the cut steps' weight it reads 0.084 m), and the pressure
+/// gradient's form (with the antisymmetric gradient the highest water is the crest).
+#[test]
+#[ignore = "known failure: stepped every 1 ms the water spreads and the gauge reads 36 % above the crest (README, The density term's weight)"]
+fn a_tank_stepped_ten_times_per_step_of_its_own_shows_only_the_incident_crest() {
+    let stepped = highest_at_gauge(&[], Some(0.001));
+    eprintln!(
+        "d/5 tank: highest water at the 2 m gauge {:.4} m at t = {:.3} s to targets every 1 ms",
+        stepped.1, stepped.0
+    );
+    assert_incident_crest(stepped, "to targets every 1 ms");
+}
+
 /// The highest gauge reading must be the incident crest: within 10 % of H = 0.05 m, before 4 s.
 fn assert_incident_crest(highest: (f64, f64), run: &str) {
     assert!(
