@@ -22,6 +22,9 @@ pub struct StepReport {
     pub time: f64,
     pub dt: f64,
     pub dt_limit: DtLimit,
+    /// The step the case's rules gave before a target cut it short (`dt` itself where no
+    /// target did), s.
+    pub uncut_dt: f64,
     pub solver_iterations: usize,
     pub solver_residual: f64,
     pub free_surface_particles: usize,
@@ -380,6 +383,7 @@ impl Simulation {
             time: self.t,
             dt,
             dt_limit,
+            uncut_dt,
             solver_iterations: self.ws.solve.iterations,
             solver_residual: self.ws.solve.residual,
             free_surface_particles: self.ws.n_free_surface,

@@ -420,6 +420,21 @@ fn out_of_order_calls_and_nan_inputs_are_refused_cleanly() {
             "doStep after terminate",
             &["not allowed in state 'terminated'"],
         );
+        // a communication step much shorter than the tank's own: a warning, once, and OK
+        let short = record("doStep with h a twentieth of the tank's step");
+        assert!(short["status"].is_null(), "FMI {version}: {short}");
+        let msgs = short["messages"].to_string();
+        assert!(
+            msgs.contains("under half the tank's own step") && msgs.contains("README, FMU"),
+            "FMI {version}: no warning about the short communication step in {msgs}"
+        );
+        let next = record("the next such doStep");
+        assert!(next["status"].is_null(), "FMI {version}: {next}");
+        assert_eq!(
+            next["messages"],
+            serde_json::json!([]),
+            "FMI {version}: {next}"
+        );
         for ok in ["set piston_position", "good step 1", "good step 2"] {
             assert!(
                 record(ok)["status"].is_null(),

@@ -124,7 +124,9 @@ pub fn model_description(version: FmiVersion, scene: &Scene, guid: &str) -> Stri
     x.push_str("  </UnitDefinitions>\n");
     x.push_str(
         "  <LogCategories>\n    <Category name=\"logStatusError\" description=\"refused calls, \
-         invalid arguments and solver failures\"/>\n    <Category name=\"logEvents\" \
+         invalid arguments and solver failures\"/>\n    <Category name=\"logStatusWarning\" \
+         description=\"steps that succeeded with a caveat (a communication step much shorter \
+         than the tank's own)\"/>\n    <Category name=\"logEvents\" \
          description=\"initialization, steps and state changes (with debug logging on)\"/>\n  \
          </LogCategories>\n",
     );

@@ -13,6 +13,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 
 /// Status codes, identical in FMI 2 (`fmi2Status`) and FMI 3 (`fmi3Status`).
 pub const OK: c_int = 0;
+pub const WARNING: c_int = 1;
 pub const ERROR: c_int = 3;
 
 /// FMI 2.0.4 `fmi2CallbackLogger` (variadic: the message is a printf format).
@@ -80,6 +81,11 @@ pub struct Instance {
 impl Instance {
     pub fn error(&self, msg: &str) {
         self.logger.log(ERROR, "logStatusError", msg);
+    }
+    /// A warning: the call succeeded, but the host should know something about its result.
+    /// Sent whether or not debug logging is on, like errors.
+    pub fn warning(&self, msg: &str) {
+        self.logger.log(WARNING, "logStatusWarning", msg);
     }
     pub fn event(&self, msg: &str) {
         if self.logging_on {

@@ -17,6 +17,14 @@
 //!
 //! **Time.** The tank's time 0 is the experiment's start time; the case's `time.end` and
 //! output snapshots are not used (the master decides how far to go).
+//!
+//! **Communication steps much shorter than the tank's own.** `DoStep` runs the tank to t + h,
+//! so a communication step shorter than the tank's own step cuts every step short. At a
+//! fifth or a tenth of its own step the tank's water spreads and its results drift (the d/5
+//! slope tank: its cells 1.5 % and 5.4 % larger over 9 s, the 2 m gauge 22–36 % above the
+//! crest; README, *The density term's weight*). The first `DoStep` whose h is under half of
+//! the tank's own step says so, once, as a warning through the host's logger
+//! ([`Tank::take_notice`]).
 
 use super::guard::State;
 use super::variables::{Binding, VariableTable};
@@ -55,7 +63,17 @@ pub struct Tank {
     velocity_given: bool,
     start_time: f64,
     run: Option<Run>,
+    /// Whether a communication step under [`CUT_NOTICE_RATIO`] of the tank's own step has
+    /// been reported.
+    cut_reported: bool,
+    /// A warning for the host about the last `DoStep`, taken by the FFI layer.
+    notice: Option<String>,
 }
+
+/// A communication step under this fraction of the tank's own step is reported (once): at
+/// half of it the d/5 slope tank still reads as a free run; at a fifth or a tenth its water
+/// spreads (module comment).
+const CUT_NOTICE_RATIO: f64 = 0.5;
 
 /// Two communication points closer than this (relative to max(1, |t|)) are the same.
 const TIME_TOLERANCE: f64 = 1e-9;
@@ -83,6 +101,8 @@ impl Tank {
             velocity_given: false,
             start_time: 0.0,
             run: None,
+            cut_reported: false,
+            notice: None,
         })
     }
 
@@ -245,9 +265,33 @@ impl Tank {
             .set_piston_motion(Arc::new(run.motion.clone()))
             .map_err(|e| StepFailure::Failed(e.to_string()))?;
         let target = t + h - start;
-        let result = run.sim.run_until(target, |_, _| {});
+        // the tank's own step where this communication step began
+        let mut own = None;
+        let result = run.sim.run_until(target, |_, r| {
+            own.get_or_insert(r.uncut_dt);
+        });
         sample(run);
+        if let Some(own) = own
+            && h < CUT_NOTICE_RATIO * own
+            && !self.cut_reported
+        {
+            self.cut_reported = true;
+            self.notice = Some(format!(
+                "the communication step h = {h} s (from t = {t} s) is under half the tank's own \
+                 step, {own:.3e} s, so each DoStep cuts it short. Stepped at a fifth or a tenth \
+                 of its own step the tank's water spreads and its results drift (the d/5 slope \
+                 tank: 1.5 % and 5.4 % more area over 9 s, its 2 m gauge 22-36 % above the \
+                 crest); where that matters keep h at or above about {half:.3e} s (README, \
+                 FMU). Reported once per instance.",
+                half = CUT_NOTICE_RATIO * own
+            ));
+        }
         result.map_err(|e| StepFailure::Failed(format!("the tank's solver failed: {e}")))
+    }
+
+    /// The warning the last `DoStep` left for the host, if any (see the module comment).
+    pub fn take_notice(&mut self) -> Option<String> {
+        self.notice.take()
     }
 
     /// A copy of the whole state (only once the simulation runs, i.e. in step mode).
@@ -362,6 +406,27 @@ mod tests {
         assert_eq!(outputs(&mut t), before);
         t.do_step(0.0, 0.01).unwrap();
         assert_eq!(t.time(), 0.01);
+    }
+
+    #[test]
+    fn a_communication_step_under_half_the_tanks_own_is_reported_once() {
+        let mut t = tank();
+        let dt_max = t.run.as_ref().unwrap().sim.config().dt_max;
+        // h at the tank's largest step: never under half of its own
+        t.do_step(0.0, dt_max).unwrap();
+        assert_eq!(t.take_notice(), None);
+        let h = 0.1 * dt_max;
+        t.do_step(dt_max, h).unwrap();
+        let m = t
+            .take_notice()
+            .expect("h a tenth of the tank's step is reported");
+        assert!(
+            m.contains(&format!("h = {h} s")) && m.contains("under half the tank's own step"),
+            "{m}"
+        );
+        assert_eq!(t.take_notice(), None, "taken once");
+        t.do_step(dt_max + h, h).unwrap();
+        assert_eq!(t.take_notice(), None, "reported once per instance");
     }
 
     #[test]

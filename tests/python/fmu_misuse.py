@@ -146,6 +146,16 @@ fresh_out = get(fresh, ["simulated_time", sensor])
 fresh.terminate()
 fresh.freeInstance()
 
+# a communication step a twentieth of the tank's largest step: the first DoStep says so in a
+# warning and succeeds; it says it once
+short = make()
+init(short)
+h = float(md.defaultExperiment.stepSize) / 20
+attempt("doStep with h a twentieth of the tank's step", lambda: short.doStep(0.0, h))
+attempt("the next such doStep", lambda: short.doStep(h, h))
+short.terminate()
+short.freeInstance()
+
 bad_guid = {"status": None}
 try:
     other = FMU2Slave if version == "2.0" else FMU3Slave
