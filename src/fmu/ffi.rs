@@ -1,7 +1,8 @@
 //! What the FMI 2 and FMI 3 entry points share: the instance behind the opaque pointer, the
 //! host's logger, and [`entry`], the one wrapper every entry point runs in. It refuses a null
 //! instance, checks the call against the state machine ([`super::guard`]), catches panics,
-//! logs every refusal and failure through the host's logger, and maps the outcome to a status.
+//! logs every refusal and failure through the host's logger, passes on a warning the tank left
+//! for the host ([`Tank::take_notice`]), and maps the outcome to a status.
 //! Below it, the bodies of the functions that the two standards name and lay out differently
 //! but define alike ([`get_values`], [`save_state`], …): each standard's module only adapts its
 //! signature to them.
@@ -139,6 +140,9 @@ pub unsafe fn entry(
     match outcome {
         Ok(Ok(status)) => {
             inst.state = guard::after(inst.state, call);
+            if let Some(m) = inst.tank.take_notice() {
+                inst.warning(&format!("{prefix}{name}: {m}"));
+            }
             status
         }
         Ok(Err(Refusal::Usage(msg))) => {

@@ -238,9 +238,6 @@ pub unsafe extern "C" fn fmi2DoStep(
     unsafe {
         ffi::entry(c, Call::DoStep, "DoStep", |i| {
             i.tank.do_step(t, h)?;
-            if let Some(m) = i.tank.take_notice() {
-                i.warning(&format!("fmi2DoStep: {m}"));
-            }
             Ok(OK)
         })
     }

@@ -240,9 +240,6 @@ pub unsafe extern "C" fn fmi3DoStep(
             *early_return = false;
             *last_successful_time = i.tank.time();
             r?;
-            if let Some(m) = i.tank.take_notice() {
-                i.warning(&format!("fmi3DoStep: {m}"));
-            }
             Ok(OK)
         })
     }
