@@ -4,11 +4,18 @@ on one case - a column 1 m wide and 2 m high at the left of a 4 m tank - to t = 
 t = 1.0 s, at matching resolutions, one and two threads. `benches/peers/run.sh` sets up the
 virtual environments and calls this; it can be rerun (a run whose result.json exists is kept).
 
-    python3 benches/peers/bench.py [--dx 0.04,0.02] [--tf 0.5,1.0] [--threads 1,2]
-        [--solvers isph,sisph,wcsph,sps] [--report-only]
+    python3 benches/peers/bench.py [--dx 0.1,0.05,0.04,0.02] [--tf 0.5,1.0] [--threads 1,2]
+        [--solvers isph,isph04,sisph,wcsph,sps] [--table peers] [--wcsph-fine] [--report-only]
+
+PySPH's WCSPH is left out below 0.04 m unless --wcsph-fine (its step falls to 5e-5 s).
+
+Solvers: isph (isph-r at its default time-step factor, CFL 0.2), isph04 (isph-r at
+CFL 0.4, its largest ladder rung: the ladders' errors are the same or smaller there), sisph and
+wcsph (PySPH), sps (SPlisHSPlasH DFSPH at the scene's cflFactor 1).
 
 Results: benches/results/peers_runs/<run>/result.json (gitignored) and the table
-benches/results/peers.md.
+benches/results/<table>.md with its plot <table>.png (`--table`, default peers), made from
+the runs of the solvers and spacings asked for.
 
 Front: Z = 1 + (x(t) - x(0))/a with a = 1 m, x the largest x of a fluid particle (PySPH,
 SPlisHSPlasH) or isph-r's surge_front sensor (the largest x of a connected fluid particle
@@ -44,10 +51,46 @@ def opt(name, default):
     return default
 
 
-def mm_front(t):
+def mm_points():
     rows = [r for r in open(os.path.join(ROOT, "tests", "data", "martin_moyce_1952_n2_2_front.csv"))
             if not r.startswith("#")]
-    pts = [(float(r["T"]), float(r["Z"])) for r in csv.DictReader(rows)]
+    return [(float(r["T"]), float(r["Z"])) for r in csv.DictReader(rows)]
+
+
+SHIFTS = (0.0, 0.05, 0.1, 0.15, 0.2)
+
+
+def history_error(r):
+    """The front's error over the whole run, as the ladder takes it for the square dam break
+    (benches/ladder.py): max |Z_sim(T - s) - Z_MM(T)| over Martin & Moyce's points with
+    s < T <= T_end (T_end = t_end sqrt(2g/a), their data end at T = 3.33), Z_sim linearly
+    interpolated in the run's front history (Z = 1 at t = 0), minimised over the time shift s
+    in SHIFTS (the gate opening). Returns (shifted error, its s, unshifted error, last T
+    compared), or None without a history."""
+    hist = r.get("history")
+    if not hist:
+        return None
+    k = math.sqrt(2 * 9.81 / A)
+    sim = [(0.0, 1.0)] + [(t * k, 1 + (x - r["front0"]) / A) for t, x in hist]
+    t_end = sim[-1][0]
+
+    def at(T):
+        for (t0, z0), (t1, z1) in zip(sim, sim[1:]):
+            if t0 <= T <= t1:
+                return z0 if t1 == t0 else z0 + (T - t0) * (z1 - z0) / (t1 - t0)
+        return None
+
+    def err(s):
+        pts = [(T, z) for T, z in mm_points() if s < T <= t_end]
+        return max(abs(at(T - s) - z) for T, z in pts), pts[-1][0]
+
+    (e0, last) = err(0.0)
+    best, s = min((err(s)[0], s) for s in SHIFTS)
+    return best, s, e0, last
+
+
+def mm_front(t):
+    pts = mm_points()
     T = t * math.sqrt(2 * 9.81 / A)
     for (t0, z0), (t1, z1) in zip(pts, pts[1:]):
         if t0 <= T <= t1:
@@ -55,10 +98,12 @@ def mm_front(t):
     return None
 
 
-def run_isph(dx, tf, threads, out):
+def run_isph(dx, tf, threads, out, cfl=None):
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     cmd = [BIN, "run", os.path.join(HERE, "column_1x2.toml"), "--out", out, "--quiet",
            "--set", f"particles.spacing={dx}", "--set", f"time.end={tf}"]
+    if cfl is not None:
+        cmd += ["--set", f"time.cfl={cfl}"]
     t0 = time.perf_counter()
     r = subprocess.run(cmd, env=env, capture_output=True, text=True)
     wall_all = time.perf_counter() - t0
@@ -66,11 +111,13 @@ def run_isph(dx, tf, threads, out):
         raise RuntimeError(r.stderr[-2000:])
     sm = json.load(open(os.path.join(out, "summary.json")))
     rows = list(csv.DictReader(open(os.path.join(out, "sensors.csv"))))
-    res = {"solver": "isph-r (ISPH_R)", "tf": tf, "t_end": sm["simulated_time"], "dx": dx,
+    label = "isph-r (ISPH_R)" + ("" if cfl is None else f", CFL {cfl}")
+    res = {"solver": label, "tf": tf, "t_end": sm["simulated_time"], "dx": dx,
            "threads": str(threads), "fluid": sm["particles"]["fluid"],
            "boundary": sm["particles"]["total"] - sm["particles"]["fluid"],
            "steps": sm["steps"], "wall": sm["wall_time"], "wall_with_setup": wall_all,
-           "front0": A, "front": float(rows[-1]["front"])}
+           "front0": A, "front": float(rows[-1]["front"]),
+           "history": [[float(r["time"]), float(r["front"])] for r in rows]}
     json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
 
 
@@ -81,6 +128,20 @@ def run_pysph(scheme, dx, tf, threads, out):
     r = subprocess.run(cmd, env=env, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(r.stdout[-2000:] + r.stderr[-2000:])
+    # the front's history from a second run with an output about every 0.01 s, so that
+    # writing the outputs is not in the timed run's wall time
+    res = json.load(open(os.path.join(out, "result.json")))
+    if not res.get("dt") or not math.isfinite(res["dt"]):
+        return
+    hist_out = os.path.join(out, "history_run")
+    pfreq = max(1, round(0.01 / res["dt"]))
+    cmd = [PY_PYSPH, os.path.join(HERE, "pysph_run.py"), "--scheme", scheme, "--tf", str(tf),
+           "--dx", str(dx), "--out", hist_out, "--pfreq", str(pfreq)] + \
+        (["--openmp"] if threads > 1 else [])
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if r.returncode == 0:
+        res["history"] = json.load(open(os.path.join(hist_out, "result.json")))["history"]
+        json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
 
 
 def run_sps(dx, tf, threads, out):
@@ -98,15 +159,19 @@ def run_sps(dx, tf, threads, out):
 
 
 def main():
-    dxs = [float(v) for v in opt("--dx", ["0.04", "0.02"])]
+    dxs = [float(v) for v in opt("--dx", ["0.1", "0.05", "0.04", "0.02"])]
     tfs = [float(v) for v in opt("--tf", ["0.5", "1.0"])]
     threads = [int(v) for v in opt("--threads", ["1", "2"])]
-    solvers = opt("--solvers", ["isph", "sisph", "wcsph", "sps"])
+    solvers = opt("--solvers", ["isph", "isph04", "sisph", "wcsph", "sps"])
     if "--report-only" not in sys.argv:
         for dx in dxs:
             for tf in tfs:
                 for th in threads:
                     for s in solvers:
+                        if s == "wcsph" and dx < 0.04 and "--wcsph-fine" not in sys.argv:
+                            # about 9 640 steps to 0.5 s at 0.02 m: it did not finish in
+                            # 13.8 minutes on one thread (README, Peers side by side)
+                            continue
                         out = os.path.join(RUNS, f"{s}_dx{dx}_tf{tf}_t{th}")
                         if os.path.exists(os.path.join(out, "result.json")):
                             continue
@@ -116,6 +181,8 @@ def main():
                         try:
                             if s == "isph":
                                 run_isph(dx, tf, th, out)
+                            elif s == "isph04":
+                                run_isph(dx, tf, th, out, cfl=0.4)
                             elif s in ("sisph", "wcsph"):
                                 run_pysph(s, dx, tf, th, out)
                             elif s == "sps":
@@ -123,14 +190,17 @@ def main():
                         except Exception as e:  # noqa: BLE001 - reported in the table
                             open(os.path.join(out, "failed.txt"), "w").write(str(e))
                             print("  failed:", str(e)[-500:], flush=True)
-    report()
+    report(opt("--table", ["peers"])[0], solvers, dxs)
 
 
-def report():
+def report(table, solvers, dxs):
     rows = []
     if os.path.isdir(RUNS):
         for d in sorted(os.listdir(RUNS)):
             if d.startswith("sps_cache") or d.endswith("_spin"):
+                continue
+            m = re.match(r"(\w+?)_dx([0-9.]+)_tf", d)
+            if not m or m.group(1) not in solvers or float(m.group(2)) not in dxs:
                 continue
             f = os.path.join(RUNS, d, "result.json")
             if os.path.exists(f):
@@ -143,13 +213,12 @@ def report():
                 rows.append(r)
             elif os.path.exists(os.path.join(RUNS, d, "failed.txt")):
                 rows.append({"failed": d})
-    order = {"isph-r": 0, "PySPH 1.0b2 sisph": 1, "PySPH 1.0b2 wcsph": 2, "SPlisHSPlasH": 3}
+    order = {"isph-r (ISPH_R)": 0, "isph-r (ISPH_R), CFL 0.4": 1, "PySPH 1.0b2 sisph": 2,
+             "PySPH 1.0b2 wcsph": 3, "SPlisHSPlasH": 4}
 
     def key(r):
-        s = r.get("solver", "~")
-        return (r.get("tf", 9), r.get("dx", r.get("spacing", 9)),
-                min((v for k, v in order.items() if s.startswith(k)), default=9),
-                r.get("threads", ""))
+        return (r.get("tf", 9), -r.get("dx", r.get("spacing", 9)),
+                order.get(family(r.get("solver", "~"), order), 9), r.get("threads", ""))
 
     lines = ["# Peers side by side", "",
              "Generated by `benches/peers/bench.py` (`bash benches/peers/run.sh`). Common case: "
@@ -158,10 +227,18 @@ def report():
              "\"Run took\"; SPlisHSPlasH: first to last time-step callback); \"with set-up\": "
              "the whole process (PySPH: code generation and compilation when not cached; "
              "SPlisHSPlasH: the boundary volume map). Z = 1 + (x(t) − x(0))/a; Martin & Moyce "
-             "interpolated at T = t√(2g/a); their data end at T = 3.33 (t = 0.75 s).", "",
+             "interpolated at T = t√(2g/a); their data end at T = 3.33 (t = 0.75 s). Over the "
+             "run: the largest |ΔZ| at Martin & Moyce's points up to t_end (up to T = 3.33 in "
+             "the 1.0 s runs), unshifted and after the best time shift s ≤ 0.2 in T (the gate "
+             "opening), as the ladder takes the square dam break's front (runs with a front "
+             "history only: isph-r's sensors.csv, SPlisHSPlasH's front every 0.01 s, PySPH's "
+             "outputs about every 0.01 s from a second, untimed run). Every code's front is "
+             "taken as isph-r's surge-front sensor takes it (front.py): the furthest fluid "
+             "particle in the bed band with two fluid neighbours within 1.5 dx.", "",
              "| t_end s | solver | threads | spacing m | particles fluid / boundary | steps | "
              "wall s | wall with set-up s | sim s per wall s | front Z | Martin & Moyce Z | "
-             "\\|ΔZ\\| |", "|" + "---|" * 12]
+             "\\|ΔZ\\| | over the run: max \\|ΔZ\\| unshifted | shifted (s) |",
+             "|" + "---|" * 14]
     for r in sorted([r for r in rows if "failed" not in r], key=key):
         dx = r.get("dx", r.get("spacing"))
         z = 1 + (r["front"] - r["front0"]) / A if r.get("front") is not None else None
@@ -169,20 +246,64 @@ def report():
         err = abs(z - zm) if (z is not None and zm is not None) else None
         f = lambda v, d=3: "—" if v is None else f"{v:.{d}f}"  # noqa: E731
         lines.append(f"| {r['tf']} | {r['solver']} | {r['threads']} | {dx} | {r['fluid']} / "
-                     f"{r['boundary']} | {r['steps']} | {f(r['wall'], 1)} | "
+                     f"{r['boundary']} | {r['steps']} | {f(r['wall'], 2)} | "
                      f"{f(r['wall_with_setup'], 1)} | {f(r['tf'] / r['wall'] if r['wall'] else None, 3)} | "
-                     f"{f(z)} | {f(zm)} | {f(err)} |")
+                     f"{f(z)} | {f(zm)} | {f(err)} | {hist_cells(r)} |")
     for r in rows:
         if "failed" in r:
             lines.append(f"\nFailed: `{r['failed']}` (see its failed.txt)")
+    lines += summary([r for r in rows if "failed" not in r], order)
     os.makedirs(os.path.dirname(RUNS), exist_ok=True)
-    open(os.path.join(ROOT, "benches", "results", "peers.md"), "w").write("\n".join(lines) + "\n")
+    open(os.path.join(ROOT, "benches", "results", f"{table}.md"), "w").write("\n".join(lines) + "\n")
     print("\n".join(lines))
-    plot([r for r in rows if "failed" not in r])
+    plot([r for r in rows if "failed" not in r], table)
 
 
-def plot(rows):
-    """Front error at t = 0.5 s against wall time, log-log, one marker per solver."""
+def summary(rows, order):
+    """One line per solver and spacing: wall time on one and two threads and the front's
+    errors (at t = 0.5 s; over the 1.0 s run, unshifted and shifted, from its one-thread run)."""
+    f = lambda v, d=3: "—" if v is None else f"{v:.{d}f}"  # noqa: E731
+    zm = mm_front(0.5)
+    runs = {}
+    for r in rows:
+        runs[(family(r["solver"], order), r.get("dx", r.get("spacing")), r["tf"],
+              r["threads"])] = r
+    keys = sorted({(k[0], k[1]) for k in runs}, key=lambda k: (order.get(k[0], 9), -k[1]))
+    out = ["", "## By solver and spacing", "",
+           "| solver | spacing m | fluid particles | wall to 0.5 s, 1 / 2 threads, s | "
+           "\\|ΔZ\\| at 0.5 s | wall to 1.0 s, 1 / 2 threads, s | over the 1.0 s run: max "
+           "\\|ΔZ\\| unshifted | shifted (s) |", "|" + "---|" * 8]
+    for name, dx in keys:
+        half = [runs.get((name, dx, 0.5, th)) for th in ("1", "2")]
+        full = [runs.get((name, dx, 1.0, th)) for th in ("1", "2")]
+        any_run = next(r for r in half + full if r)
+        walls = lambda rs: " / ".join(f(r["wall"], 2) if r else "—" for r in rs)  # noqa: E731
+        h0 = half[0] or half[1]
+        err = abs(1 + (h0["front"] - h0["front0"]) / A - zm) if h0 else None
+        hist = history_error(full[0] or full[1]) if (full[0] or full[1]) else None
+        hcells = "— | —" if hist is None else f"{hist[2]:.3f} | {hist[0]:.3f} ({hist[1]:g})"
+        out.append(f"| {name} | {dx} | {any_run['fluid']} | {walls(half)} | {f(err)} | "
+                   f"{walls(full)} | {hcells} |")
+    return out
+
+
+def hist_cells(r):
+    h = history_error(r)
+    if h is None:
+        return "— | —"
+    best, s, e0, _ = h
+    return f"{e0:.3f} | {best:.3f} ({s:g})"
+
+
+def family(solver, names):
+    """The longest of `names` that `solver` starts with (\"isph-r (ISPH_R), CFL 0.4\" is not
+    \"isph-r (ISPH_R)\"), or None."""
+    return max((n for n in names if solver.startswith(n)), key=len, default=None)
+
+
+def plot(rows, table):
+    """Front error against wall time, log-log, one marker per solver: at t = 0.5 s (left) and
+    over the 1.0 s run after the best time shift (right, where the runs have a history)."""
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -191,39 +312,56 @@ def plot(rows):
         print("matplotlib not importable: no plot (run with benches/peers/.venv-sps/bin/python)")
         return
     zm = mm_front(0.5)
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+
+    def at_half(r):
+        return abs(1 + (r["front"] - r["front0"]) / A - zm) if r.get("front") is not None else None
+
+    def over_run(r):
+        h = history_error(r)
+        return h[0] if h else None
+
+    panels = [(0.5, at_half, "wall time to t = 0.5 s, s (time loop)", "|Z − Z_M&M| at t = 0.5 s",
+               "at t = 0.5 s")]
+    if any(r["tf"] == 1.0 and over_run(r) is not None for r in rows):
+        panels.append((1.0, over_run, "wall time to t = 1.0 s, s (time loop)",
+                       "max |Z − Z_M&M| over T ≤ 3.33, best shift",
+                       "over the run to the far wall (shifted)"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.5 * len(panels), 4.5), squeeze=False)
     # one colour and marker per solver; filled: one thread, open: two, joined by a thin line
-    # at each spacing, which is labelled once, on the side of the points its solver keeps
-    # free (the peers' points lie close together at 0.04 m)
-    marks = {"isph-r": ("o", "C0", (6, 4)), "PySPH 1.0b2 sisph": ("s", "C1", (6, 4)),
+    # at each spacing, which is labelled once
+    marks = {"isph-r (ISPH_R)": ("o", "C0", (6, 4)),
+             "isph-r (ISPH_R), CFL 0.4": ("v", "C4", (6, -10)),
+             "PySPH 1.0b2 sisph": ("s", "C1", (6, 4)),
              "PySPH 1.0b2 wcsph": ("^", "C2", (6, 4)), "SPlisHSPlasH": ("D", "C3", (-30, -12))}
-    for name, (m, colour, offset) in marks.items():
-        by_dx = {}
-        for th, fill in (("1", "full"), ("2", "none")):
-            pts = [(r["wall"], abs(1 + (r["front"] - r["front0"]) / A - zm),
-                    r.get("dx", r.get("spacing"))) for r in rows
-                   if r["solver"].startswith(name) and r["tf"] == 0.5 and r["threads"] == th
-                   and r.get("wall") and r.get("front") is not None]
-            if not pts:
-                continue
-            pts.sort()
-            ax.loglog([p[0] for p in pts], [p[1] for p in pts], m, color=colour,
-                      fillstyle=fill, label=f"{name}, {th} thread{'s' if th == '2' else ''}")
-            for x, y, dx in pts:
-                by_dx.setdefault(dx, []).append((x, y))
-        for dx, xy in by_dx.items():
-            if len(xy) > 1:
-                ax.loglog([p[0] for p in xy], [p[1] for p in xy], "-", color=colour,
-                          linewidth=0.6, alpha=0.6)
-            ax.annotate(f"{dx:g} m", xy[0], fontsize=7, color=colour,
-                        textcoords="offset points", xytext=offset)
-    ax.set_xlabel("wall time to t = 0.5 s, s (time loop)")
-    ax.set_ylabel("|Z − Z_Martin&Moyce| at t = 0.5 s")
-    ax.set_title("column 1 m × 2 m: front error against wall time", fontsize=9)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(os.path.join(ROOT, "benches", "results", "peers.png"), dpi=110)
+    for ax, (tf, error, xlabel, ylabel, title) in zip(axes[0], panels):
+        for name, (m, colour, offset) in marks.items():
+            by_dx = {}
+            for th, fill in (("1", "full"), ("2", "none")):
+                pts = [(r["wall"], error(r), r.get("dx", r.get("spacing"))) for r in rows
+                       if family(r["solver"], marks) == name and r["tf"] == tf
+                       and r["threads"] == th and r.get("wall") and error(r) is not None]
+                if not pts:
+                    continue
+                pts.sort()
+                ax.loglog([p[0] for p in pts], [p[1] for p in pts], m, color=colour,
+                          fillstyle=fill, label=f"{name}, {th} thread{'s' if th == '2' else ''}")
+                for x, y, dx in pts:
+                    by_dx.setdefault(dx, []).append((x, y))
+            for dx, xy in by_dx.items():
+                if len(xy) > 1:
+                    ax.loglog([p[0] for p in xy], [p[1] for p in xy], "-", color=colour,
+                              linewidth=0.6, alpha=0.6)
+                ax.annotate(f"{dx:g} m", xy[0], fontsize=7, color=colour,
+                            textcoords="offset points", xytext=offset)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"column 1 m × 2 m: front error {title}", fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+    # one legend for both panels, below them, so that it covers no point
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=7)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    fig.savefig(os.path.join(ROOT, "benches", "results", f"{table}.png"), dpi=110)
 
 
 if __name__ == "__main__":

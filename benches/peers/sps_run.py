@@ -7,8 +7,9 @@ the left of a 4 m box, 2D (sim2D), DFSPH, particle radius R (default 0.01 m).
 
 Writes DIR/scene.json (the scene, built here) and DIR/result.json: wall time of run() (the
 simulation, scene loading included), steps (time-step callbacks), fluid particles, and the
-front (largest x of a fluid particle) at t = 0 and at the end, measured from the box's left
-wall (x = -2 in the scene's frame).
+front (as isph-r's surge-front sensor takes it: front.py) at t = 0 and at the end, measured
+from the box's left wall (x = -2 in the scene's frame), and its history: the front every 0.01 s of simulated time
+(the first step on which t has passed each multiple), for the error over the whole run.
 """
 import argparse
 import json
@@ -16,7 +17,11 @@ import os
 import sys
 import time
 
+import numpy as np
 import pysplishsplash as sph
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from front import front as bed_front  # noqa: E402
 
 p = argparse.ArgumentParser()
 p.add_argument("--tf", type=float, required=True)
@@ -62,14 +67,17 @@ os.makedirs(cache, exist_ok=True)
 base.init(useGui=False, outputDir=cache, sceneFile=scene_file)
 base.setValueFloat(base.STOP_AT, a.tf)
 state = {"steps": 0, "front0": None, "front": None, "t": 0.0, "first": None, "last": None,
-         "overhead": 0.0}
+         "overhead": 0.0, "history": [], "next": 0.01}
 
 
 def front():
+    """The front as isph-r's sensor takes it (front.py), from the box's left wall; the bed
+    is at y = 0."""
     sim = sph.Simulation.getCurrent()
     fm = sim.getFluidModel(0)
     NFLUID[0] = fm.numActiveParticles()
-    return max(fm.getPosition(i)[0] for i in range(NFLUID[0])) + 2.0
+    xy = np.array([fm.getPosition(i)[:2] for i in range(NFLUID[0])])
+    return bed_front(xy[:, 0], xy[:, 1], 2 * r, 0.0) + 2.0
 
 
 NFLUID = [0]
@@ -88,6 +96,9 @@ def on_step():
         state["front0"] = front()  # after the first step: the column has not moved yet
     if t >= a.tf - 0.006:
         state["front"] = front()
+    if t >= state["next"] - 1e-9:
+        state["history"].append([t, front()])
+        state["next"] += 0.01
     state["last"] = time.perf_counter()
     state["overhead"] += state["last"] - now
 
@@ -103,7 +114,8 @@ wall = (state["last"] - state["first"] - state["overhead"]) * n / max(n - 1, 1)
 res = {"solver": "SPlisHSPlasH 2.19.0 DFSPH", "tf": a.tf, "t_end": state["t"], "radius": r,
        "spacing": 2 * r, "fluid": NFLUID[0], "boundary": "volume map (Bender et al. 2019)",
        "steps": n, "wall": wall, "wall_with_setup": wall_total, "front0": state["front0"],
-       "front": state["front"], "threads": os.environ.get("OMP_NUM_THREADS")}
+       "front": state["front"], "threads": os.environ.get("OMP_NUM_THREADS"),
+       "history": state["history"]}
 with open(os.path.join(out, "result.json"), "w") as f:
     json.dump(res, f, indent=1)
 print(json.dumps(res), flush=True)
