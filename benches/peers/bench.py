@@ -5,9 +5,14 @@ t = 1.0 s, at matching resolutions, one and two threads. `benches/peers/run.sh` 
 virtual environments and calls this; it can be rerun (a run whose result.json exists is kept).
 
     python3 benches/peers/bench.py [--dx 0.1,0.05,0.04,0.02] [--tf 0.5,1.0] [--threads 1,2]
-        [--solvers isph,isph04,sisph,wcsph,sps] [--table peers] [--wcsph-fine] [--report-only]
+        [--solvers isph,isph04,sisph,wcsph,sps] [--table peers] [--wcsph-fine]
+        [--omp-wait passive|active] [--report-only]
 
 PySPH's WCSPH is left out below 0.04 m unless --wcsph-fine (its step falls to 5e-5 s).
+The peers' OpenMP threads wait passively by default (OMP_WAIT_POLICY=PASSIVE: on a machine
+shared with other work spinning threads ran 6-70x slower); `--omp-wait active` runs the
+peers' multi-thread runs again with spinning threads, in run directories of their own
+(`..._active`, threads "2 active" in the table), and leaves isph-r out.
 
 Solvers: isph (isph-r at its default time-step factor, CFL 0.2), isph04 (isph-r at
 CFL 0.4, its largest ladder rung: the ladders' errors are the same or smaller there), sisph and
@@ -121,8 +126,8 @@ def run_isph(dx, tf, threads, out, cfl=None):
     json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
 
 
-def run_pysph(scheme, dx, tf, threads, out):
-    env = dict(os.environ, OMP_NUM_THREADS=str(threads), OMP_WAIT_POLICY="PASSIVE")
+def run_pysph(scheme, dx, tf, threads, out, wait="passive"):
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), OMP_WAIT_POLICY=wait.upper())
     cmd = [PY_PYSPH, os.path.join(HERE, "pysph_run.py"), "--scheme", scheme, "--tf", str(tf),
            "--dx", str(dx), "--out", out] + (["--openmp"] if threads > 1 else [])
     r = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -144,11 +149,11 @@ def run_pysph(scheme, dx, tf, threads, out):
         json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
 
 
-def run_sps(dx, tf, threads, out):
+def run_sps(dx, tf, threads, out, wait="passive"):
     # OMP_WAIT_POLICY=PASSIVE: on a machine shared with other work, spinning OpenMP threads
     # made SPlisHSPlasH's two-thread runs 50-70x slower than one thread
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), LD_PRELOAD=GL,
-               OMP_WAIT_POLICY="PASSIVE")
+               OMP_WAIT_POLICY=wait.upper())
     cmd = [PY_SPS, os.path.join(HERE, "sps_run.py"), "--tf", str(tf), "--radius", str(dx / 2),
            "--out", out, "--cache", os.path.join(RUNS, f"sps_cache_r{dx / 2:g}")]
     r = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -163,6 +168,9 @@ def main():
     tfs = [float(v) for v in opt("--tf", ["0.5", "1.0"])]
     threads = [int(v) for v in opt("--threads", ["1", "2"])]
     solvers = opt("--solvers", ["isph", "isph04", "sisph", "wcsph", "sps"])
+    wait = opt("--omp-wait", ["passive"])[0]
+    if wait not in ("passive", "active"):
+        sys.exit(f"--omp-wait {wait}: expected passive or active")
     if "--report-only" not in sys.argv:
         for dx in dxs:
             for tf in tfs:
@@ -172,7 +180,10 @@ def main():
                             # about 9 640 steps to 0.5 s at 0.02 m: it did not finish in
                             # 13.8 minutes on one thread (README, Peers side by side)
                             continue
-                        out = os.path.join(RUNS, f"{s}_dx{dx}_tf{tf}_t{th}")
+                        if wait == "active" and (th == 1 or s.startswith("isph")):
+                            continue  # only the peers' multi-thread runs wait actively
+                        suffix = "_active" if wait == "active" else ""
+                        out = os.path.join(RUNS, f"{s}_dx{dx}_tf{tf}_t{th}{suffix}")
                         if os.path.exists(os.path.join(out, "result.json")):
                             continue
                         os.makedirs(out, exist_ok=True)
@@ -184,9 +195,14 @@ def main():
                             elif s == "isph04":
                                 run_isph(dx, tf, th, out, cfl=0.4)
                             elif s in ("sisph", "wcsph"):
-                                run_pysph(s, dx, tf, th, out)
+                                run_pysph(s, dx, tf, th, out, wait)
                             elif s == "sps":
-                                run_sps(dx, tf, th, out)
+                                run_sps(dx, tf, th, out, wait)
+                            if suffix:
+                                f = os.path.join(out, "result.json")
+                                res = json.load(open(f))
+                                res["threads"] = f"{th} active"
+                                json.dump(res, open(f, "w"), indent=1)
                         except Exception as e:  # noqa: BLE001 - reported in the table
                             open(os.path.join(out, "failed.txt"), "w").write(str(e))
                             print("  failed:", str(e)[-500:], flush=True)
@@ -277,13 +293,16 @@ def summary(rows, order):
         half = [runs.get((name, dx, 0.5, th)) for th in ("1", "2")]
         full = [runs.get((name, dx, 1.0, th)) for th in ("1", "2")]
         any_run = next(r for r in half + full if r)
-        walls = lambda rs: " / ".join(f(r["wall"], 2) if r else "—" for r in rs)  # noqa: E731
+        def walls(rs, tf):
+            cell = " / ".join(f(r["wall"], 2) if r else "—" for r in rs)
+            act = runs.get((name, dx, tf, "2 active"))
+            return cell + (f" (2 active: {act['wall']:.2f})" if act else "")
         h0 = half[0] or half[1]
         err = abs(1 + (h0["front"] - h0["front0"]) / A - zm) if h0 else None
         hist = history_error(full[0] or full[1]) if (full[0] or full[1]) else None
         hcells = "— | —" if hist is None else f"{hist[2]:.3f} | {hist[0]:.3f} ({hist[1]:g})"
-        out.append(f"| {name} | {dx} | {any_run['fluid']} | {walls(half)} | {f(err)} | "
-                   f"{walls(full)} | {hcells} |")
+        out.append(f"| {name} | {dx} | {any_run['fluid']} | {walls(half, 0.5)} | {f(err)} | "
+                   f"{walls(full, 1.0)} | {hcells} |")
     return out
 
 
