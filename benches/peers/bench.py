@@ -229,6 +229,10 @@ def report(table, solvers, dxs):
                 rows.append(r)
             elif os.path.exists(os.path.join(RUNS, d, "failed.txt")):
                 rows.append({"failed": d})
+    if not rows:
+        # a fresh clone has no runs: keep the committed table rather than write an empty one
+        print(f"no runs in {RUNS} for these solvers and spacings: {table}.md left as it is")
+        return
     order = {"isph-r (ISPH_R)": 0, "isph-r (ISPH_R), CFL 0.4": 1, "PySPH 1.0b2 sisph": 2,
              "PySPH 1.0b2 wcsph": 3, "SPlisHSPlasH": 4}
 
