@@ -22,15 +22,16 @@ Results: benches/results/peers_runs/<run>/result.json (gitignored) and the table
 benches/results/<table>.md with its plot <table>.png (`--table`, default peers), made from
 the runs of the solvers and spacings asked for.
 
-Front: Z = 1 + (x(t) - x(0))/a with a = 1 m, x the largest x of a fluid particle (PySPH,
-SPlisHSPlasH) or isph-r's surge_front sensor (the largest x of a connected fluid particle
-near the bed plus dx/2; x(0) = a); measuring the advance keeps each code's convention for
+Front: Z = 1 + (x(t) - x(0))/a with a = 1 m, x the largest x of a connected fluid particle
+near the bed: isph-r's surge_front sensor (plus dx/2; x(0) = a), and the same rule applied to
+the peers' particles (front.py); measuring the advance keeps each code's convention for
 where a particle's edge is out of it. Martin & Moyce (1952) n^2 = 2 (tests/data, Table 2):
 Z against T = t sqrt(2g/a), linearly interpolated at T(t); their table ends at T = 3.33
 (t = 0.75 s, where the front reaches the far wall of this tank), so at t = 1.0 s there is no
 reference value and the error column is empty.
 """
 import csv
+import functools
 import glob
 import json
 import math
@@ -56,10 +57,11 @@ def opt(name, default):
     return default
 
 
+@functools.lru_cache(maxsize=None)
 def mm_points():
     rows = [r for r in open(os.path.join(ROOT, "tests", "data", "martin_moyce_1952_n2_2_front.csv"))
             if not r.startswith("#")]
-    return [(float(r["T"]), float(r["Z"])) for r in csv.DictReader(rows)]
+    return tuple((float(r["T"]), float(r["Z"])) for r in csv.DictReader(rows))
 
 
 SHIFTS = (0.0, 0.05, 0.1, 0.15, 0.2)
@@ -70,8 +72,8 @@ def history_error(r):
     (benches/ladder.py): max |Z_sim(T - s) - Z_MM(T)| over Martin & Moyce's points with
     s < T <= T_end (T_end = t_end sqrt(2g/a), their data end at T = 3.33), Z_sim linearly
     interpolated in the run's front history (Z = 1 at t = 0), minimised over the time shift s
-    in SHIFTS (the gate opening). Returns (shifted error, its s, unshifted error, last T
-    compared), or None without a history."""
+    in SHIFTS (the gate opening). Returns (shifted error, its s, unshifted error), or None
+    without a history."""
     hist = r.get("history")
     if not hist:
         return None
@@ -86,12 +88,25 @@ def history_error(r):
         return None
 
     def err(s):
-        pts = [(T, z) for T, z in mm_points() if s < T <= t_end]
-        return max(abs(at(T - s) - z) for T, z in pts), pts[-1][0]
+        return max(abs(at(T - s) - z) for T, z in mm_points() if s < T <= t_end)
 
-    (e0, last) = err(0.0)
-    best, s = min((err(s)[0], s) for s in SHIFTS)
-    return best, s, e0, last
+    best, s = min((err(s), s) for s in SHIFTS)
+    return best, s, err(0.0)
+
+
+def fmt(v, d=3):
+    return "—" if v is None else f"{v:.{d}f}"
+
+
+def front_z(r):
+    """Z at the end of run r, or None without a front."""
+    return 1 + (r["front"] - r["front0"]) / A if r.get("front") is not None else None
+
+
+def end_error(r):
+    """|Z - Z_MM| at the end of run r (None past Martin & Moyce's data or without a front)."""
+    z, zm = front_z(r), mm_front(r["tf"])
+    return abs(z - zm) if (z is not None and zm is not None) else None
 
 
 def mm_front(t):
@@ -128,9 +143,13 @@ def run_isph(dx, tf, threads, out, cfl=None):
 
 def run_pysph(scheme, dx, tf, threads, out, wait="passive"):
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), OMP_WAIT_POLICY=wait.upper())
-    cmd = [PY_PYSPH, os.path.join(HERE, "pysph_run.py"), "--scheme", scheme, "--tf", str(tf),
-           "--dx", str(dx), "--out", out] + (["--openmp"] if threads > 1 else [])
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True)
+
+    def cmd(into, extra=()):
+        return [PY_PYSPH, os.path.join(HERE, "pysph_run.py"), "--scheme", scheme, "--tf",
+                str(tf), "--dx", str(dx), "--out", into, *extra] + \
+            (["--openmp"] if threads > 1 else [])
+
+    r = subprocess.run(cmd(out), env=env, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(r.stdout[-2000:] + r.stderr[-2000:])
     # the front's history from a second run with an output about every 0.01 s, so that
@@ -140,18 +159,17 @@ def run_pysph(scheme, dx, tf, threads, out, wait="passive"):
         return
     hist_out = os.path.join(out, "history_run")
     pfreq = max(1, round(0.01 / res["dt"]))
-    cmd = [PY_PYSPH, os.path.join(HERE, "pysph_run.py"), "--scheme", scheme, "--tf", str(tf),
-           "--dx", str(dx), "--out", hist_out, "--pfreq", str(pfreq)] + \
-        (["--openmp"] if threads > 1 else [])
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    r = subprocess.run(cmd(hist_out, ("--pfreq", str(pfreq))), env=env, capture_output=True,
+                       text=True)
     if r.returncode == 0:
         res["history"] = json.load(open(os.path.join(hist_out, "result.json")))["history"]
         json.dump(res, open(os.path.join(out, "result.json"), "w"), indent=1)
 
 
 def run_sps(dx, tf, threads, out, wait="passive"):
-    # OMP_WAIT_POLICY=PASSIVE: on a machine shared with other work, spinning OpenMP threads
-    # made SPlisHSPlasH's two-thread runs 50-70x slower than one thread
+    # `wait` is OMP_WAIT_POLICY: passive by default, since on a machine shared with other
+    # work spinning OpenMP threads made SPlisHSPlasH's two-thread runs 50-70x slower than one
+    # thread; on a quiet machine spinning ones were faster (README, Peers side by side)
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), LD_PRELOAD=GL,
                OMP_WAIT_POLICY=wait.upper())
     cmd = [PY_SPS, os.path.join(HERE, "sps_run.py"), "--tf", str(tf), "--radius", str(dx / 2),
@@ -261,10 +279,8 @@ def report(table, solvers, dxs):
              "|" + "---|" * 14]
     for r in sorted([r for r in rows if "failed" not in r], key=key):
         dx = r.get("dx", r.get("spacing"))
-        z = 1 + (r["front"] - r["front0"]) / A if r.get("front") is not None else None
-        zm = mm_front(r["tf"])
-        err = abs(z - zm) if (z is not None and zm is not None) else None
-        f = lambda v, d=3: "—" if v is None else f"{v:.{d}f}"  # noqa: E731
+        f = fmt
+        z, zm, err = front_z(r), mm_front(r["tf"]), end_error(r)
         lines.append(f"| {r['tf']} | {r['solver']} | {r['threads']} | {dx} | {r['fluid']} / "
                      f"{r['boundary']} | {r['steps']} | {f(r['wall'], 2)} | "
                      f"{f(r['wall_with_setup'], 1)} | {f(r['tf'] / r['wall'] if r['wall'] else None, 3)} | "
@@ -282,8 +298,7 @@ def report(table, solvers, dxs):
 def summary(rows, order):
     """One line per solver and spacing: wall time on one and two threads and the front's
     errors (at t = 0.5 s; over the 1.0 s run, unshifted and shifted, from its one-thread run)."""
-    f = lambda v, d=3: "—" if v is None else f"{v:.{d}f}"  # noqa: E731
-    zm = mm_front(0.5)
+    f = fmt
     runs = {}
     for r in rows:
         runs[(family(r["solver"], order), r.get("dx", r.get("spacing")), r["tf"],
@@ -302,9 +317,9 @@ def summary(rows, order):
             act = runs.get((name, dx, tf, "2 active"))
             return cell + (f" (2 active: {act['wall']:.2f})" if act else "")
         h0 = half[0] or half[1]
-        err = abs(1 + (h0["front"] - h0["front0"]) / A - zm) if h0 else None
-        hist = history_error(full[0] or full[1]) if (full[0] or full[1]) else None
-        hcells = "— | —" if hist is None else f"{hist[2]:.3f} | {hist[0]:.3f} ({hist[1]:g})"
+        err = end_error(h0) if h0 else None
+        f1 = full[0] or full[1]
+        hcells = hist_cells(f1) if f1 else "— | —"
         out.append(f"| {name} | {dx} | {any_run['fluid']} | {walls(half, 0.5)} | {f(err)} | "
                    f"{walls(full, 1.0)} | {hcells} |")
     return out
@@ -314,7 +329,7 @@ def hist_cells(r):
     h = history_error(r)
     if h is None:
         return "— | —"
-    best, s, e0, _ = h
+    best, s, e0 = h
     return f"{e0:.3f} | {best:.3f} ({s:g})"
 
 
@@ -334,16 +349,11 @@ def plot(rows, table):
     except ImportError:
         print("matplotlib not importable: no plot (run with benches/peers/.venv-sps/bin/python)")
         return
-    zm = mm_front(0.5)
-
-    def at_half(r):
-        return abs(1 + (r["front"] - r["front0"]) / A - zm) if r.get("front") is not None else None
-
     def over_run(r):
         h = history_error(r)
         return h[0] if h else None
 
-    panels = [(0.5, at_half, "wall time to t = 0.5 s, s (time loop)", "|Z − Z_M&M| at t = 0.5 s",
+    panels = [(0.5, end_error, "wall time to t = 0.5 s, s (time loop)", "|Z − Z_M&M| at t = 0.5 s",
                "at t = 0.5 s")]
     if any(r["tf"] == 1.0 and over_run(r) is not None for r in rows):
         panels.append((1.0, over_run, "wall time to t = 1.0 s, s (time loop)",
