@@ -123,7 +123,7 @@ fn main() {
                 .find(|(name, _)| name.starts_with("particle shifting"))
                 .map_or("—".to_string(), |(_, [_, pe])| format!("{pe:+.3}"));
             let row = format!(
-                "| {} | {:.3} | {} ({}) | {} | {:.3} | {:.1} | {:.0} | {change} | {:.2e} | {:.3} | {lift} | {} | {verdict} |",
+                "| {} | {:.3} | {} ({}) | {} | {:.3} | {:.1} | {:.0} | {change} | {:.2e} (t = {:.2} s) | {:.3} | {lift} | {} | {verdict} |",
                 c.key,
                 1e3 * dx,
                 o.particles,
@@ -133,6 +133,7 @@ fn main() {
                 wall,
                 o.particles as f64 * m.steps as f64 / wall,
                 m.max_excess / o.scale,
+                m.max_excess_at,
                 m.work,
                 m.max_iterations,
             );

@@ -246,6 +246,8 @@ pub struct Monitor {
     pub work: f64,
     /// The largest E − E₀ − W seen, J/m (0 at the start).
     pub max_excess: f64,
+    /// When it was seen, s.
+    pub max_excess_at: f64,
     /// The largest |⟨α⟩_V − 1| (see [`voronoi_density_ratio`]): the water's area criterion.
     pub worst_area_change: f64,
     /// When the worst compression was seen (s) and over how many closed cells: a thin jet or
@@ -296,6 +298,7 @@ impl Monitor {
             energy: e,
             work: 0.0,
             max_excess: 0.0,
+            max_excess_at: sim.time(),
             worst_area_change: 0.0,
             worst_area_change_at: (sim.time(), 0),
             worst_ratio: 1.0,
@@ -345,7 +348,10 @@ impl Monitor {
         }
         self.energy = energy(ps, self.rho, self.g);
         let excess = self.energy.total() - self.initial.total() - self.work;
-        self.max_excess = self.max_excess.max(excess);
+        if excess > self.max_excess {
+            self.max_excess = excess;
+            self.max_excess_at = r.time;
+        }
         let reach = CELL_REACH * ps.dx;
         self.grid.build(&ps.pos, reach);
         self.cells.rebuild(&self.grid, &ps.pos, reach);

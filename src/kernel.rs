@@ -113,6 +113,20 @@ impl Kernel {
         }
         s
     }
+
+    /// How many neighbours a particle of a perfect square lattice of spacing dx has inside
+    /// the support (itself not counted): 20 for the support 2.6Δx of h = 1.3Δx.
+    pub fn lattice_count(&self, dx: f64) -> usize {
+        let n = (self.support() / dx).ceil() as i64 + 1;
+        let mut count = 0;
+        for i in -n..=n {
+            for j in -n..=n {
+                let r = ((i * i + j * j) as f64).sqrt() * dx;
+                count += usize::from((i, j) != (0, 0) && r < self.support());
+            }
+        }
+        count
+    }
 }
 
 #[cfg(test)]

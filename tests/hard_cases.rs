@@ -46,7 +46,7 @@ fn hard_case(hc: HardCase, judge: Judge) -> Monitor {
     let (m, scale) = (&o.monitor, o.scale);
     let label = format!("{} (Δx {} mm)", hc.label, 1e3 * hc.spacing);
     eprintln!(
-        "{label}: {:.2} s simulated in {} steps; largest area change {:.3} % (Voronoi ⟨α⟩ {:.4}, t = {:.3} s, over {} closed cells of {}; over the interior alone {:.3} %; kernel sum {:.3} %, t = {:.3} s, over {} interior particles); E − E₀ = {:+.4} J/m, work in {:.4} J/m, largest excess {:+.2e} of ρgΣVy; solver iterations at most {}",
+        "{label}: {:.2} s simulated in {} steps; largest area change {:.3} % (Voronoi ⟨α⟩ {:.4}, t = {:.3} s, over {} closed cells of {}; over the interior alone {:.3} %; kernel sum {:.3} %, t = {:.3} s, over {} interior particles); E − E₀ = {:+.4} J/m, work in {:.4} J/m, largest excess {:+.2e} of ρgΣVy (t = {:.3} s); solver iterations at most {}",
         m.time,
         m.steps,
         100.0 * m.worst_area_change,
@@ -61,6 +61,7 @@ fn hard_case(hc: HardCase, judge: Judge) -> Monitor {
         m.energy.total() - m.initial.total(),
         m.work,
         m.max_excess / scale,
+        m.max_excess_at,
         m.max_iterations
     );
     // which stages moved the energy (the corrector carries gravity's, the pressure's and the

@@ -18,6 +18,9 @@
 //! (a) no fluid neighbour; (b) α ≤ α₀ and f_sp_a; (c) α > α₀, f_sp_a and not f_sp_b;
 //! (d) α > α₀, f_sp_a and not f_sp_c; (e) α ≤ α₀, NumB ≤ k and NumC ≤ k.
 //! Defaults α₀ = 0.90 and k = 2 are the seed's; `offcentre` is chosen by measurement.
+//! A floor under the five is ours: (f) fewer neighbours inside the support than half a resting
+//! lattice particle's, a count after Tanaka & Masunaga (2010), which a cluster cannot fool
+//! (see [`SPARSE`]).
 //!
 //! **Position divergence** (Lee et al. 2008; Lind et al. 2012): ∇·r_i = −Σ_j V_j x_ij·∇_iW_ij is
 //! ≈ 2 inside a 2D fluid and falls at the surface; i is on the surface when it is below the
@@ -157,6 +160,22 @@ pub fn identify(ps: &mut Particles, ws: &mut Workspace, cfg: &Config) {
     });
 }
 
+/// A particle with fewer neighbours inside the support than this fraction of a resting
+/// lattice particle's ([`Config::lattice_count`]: 20 at h = 1.3Δx) is on the surface, whatever
+/// its density ratio and moment say. Half a lattice's is fewer than a particle on a flat
+/// surface has (12 of 20), and half the density of water is no interior.
+///
+/// The density ratio and the moment are weighted sums, and a pair of particles that almost
+/// coincide fools both: each counts the other at the full W(0) weight and at no moment. In the
+/// a/80 dam break to T = 10 two spray particles 4 µm apart (0.006Δx), with 6 neighbours each,
+/// read α = 0.903 (above α₀ = 0.90) and an off-centre measure of 0.097 (below 0.1), so the five
+/// conditions took them for interior; their Rankine rows gave them 23 kPa, 40 times the
+/// column's hydrostatic pressure, and the pair shot off at 241 m/s (t = 0.5757 s). Counting
+/// neighbours instead of weighing them is the surface test of Tanaka & Masunaga (2010, J.
+/// Comput. Phys. 229, 4279–4290), chosen there because a count is not fooled by clustering;
+/// here it is only a floor under the five conditions.
+const SPARSE: f64 = 0.5;
+
 fn five_condition(
     ps: &Particles,
     ws: &Workspace,
@@ -170,6 +189,7 @@ fn five_condition(
     let support = kern.support();
     let xi = ps.pos[i];
     let mut fluid_nbrs = 0usize;
+    let mut count = 0usize;
     let mut wsum = kern.w(0.0) * ps.vol[i];
     let mut m = [0.0; 2];
     for &j in ws.nbr.of(i) {
@@ -182,6 +202,7 @@ fn five_condition(
         if ps.kind[j] == Kind::Fluid {
             fluid_nbrs += 1;
         }
+        count += 1;
         let w = kern.w(r) * ps.vol[j];
         wsum += w;
         m[0] += w * d[0];
@@ -189,6 +210,10 @@ fn five_condition(
     }
     // (a) no inner particle in the influence domain except i
     if fluid_nbrs == 0 {
+        return true;
+    }
+    // (f) fewer neighbours than half a resting lattice's: see [`SPARSE`]
+    if (count as f64) < SPARSE * cfg.lattice_count as f64 {
         return true;
     }
     let a = ws.alpha[i];
@@ -331,6 +356,58 @@ mod tests {
             &ps.free_surface[..2]
         );
         assert!(!ps.free_surface[centre], "the lattice's centre");
+    }
+
+    /// The spray cluster of the a/80 dam break to T = 10 at t = 0.5757 s, above the left wall's
+    /// top (no wall particles there), in spacings from particle 9831; 9831 and 9907 are 4 µm
+    /// apart. The five conditions alone took the pair for interior (α = 0.903 > 0.90, off-centre
+    /// 0.097 < 0.1), and the run blew up from it; with 6 neighbours each of the 20 a lattice
+    /// particle has, the pair is on the surface. So is every particle of the cluster.
+    #[test]
+    fn a_nearly_coincident_pair_in_the_spray_is_on_the_surface() {
+        let dx = 0.000714375;
+        let mut cfg = test_config(dx, Interpolation::Mls, CentreTerm::Interpolated);
+        cfg.free_surface = crate::case::FreeSurfaceMethod::FiveCondition {
+            alpha: 0.9,
+            offcentre: 0.1,
+            sparse_count: 2,
+        };
+        assert_eq!(cfg.lattice_count, 20);
+        let cluster = [
+            [0.0, 0.0],
+            [0.0005, 0.0062],
+            [0.1467, -0.8507],
+            [1.1551, 0.4514],
+            [-0.0039, 1.7443],
+            [-0.0039, 1.7448],
+            [-0.0016, -2.2108],
+            [2.8940, -1.9234],
+            [1.1939, -3.7876],
+            [1.1322, 4.1592],
+            [0.7771, -4.3781],
+            [0.0239, -4.4538],
+        ];
+        let mut ps = Particles {
+            dx,
+            ..Default::default()
+        };
+        for (id, [x, y]) in cluster.into_iter().enumerate() {
+            let at = [0.0007 + x * dx, 0.146 + y * dx];
+            ps.push(Kind::Fluid, at, dx * dx, [0.0; 2], id as u32);
+        }
+        let mut ws = Workspace::default();
+        ws.grid.build(&ps.pos, cfg.search_radius);
+        ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
+        visibility(&ps, &mut ws, &cfg);
+        density_ratio(&ps, &mut ws, &cfg);
+        assert!(
+            ws.alpha[0] > 0.9 && ws.alpha[1] > 0.9,
+            "{:?}",
+            &ws.alpha[..2]
+        );
+        identify(&mut ps, &mut ws, &cfg);
+        let interior: Vec<usize> = (0..ps.len()).filter(|&i| !ps.free_surface[i]).collect();
+        assert!(interior.is_empty(), "taken for interior: {interior:?}");
     }
 
     /// Still water lifted off the bed by 0.3Δx (its bottom row 0.8Δx above the bed surface,

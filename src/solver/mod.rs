@@ -52,6 +52,8 @@ pub struct Config {
     pub free_surface: FreeSurfaceMethod,
     /// Kernel sum of a fully supported particle on the initial lattice.
     pub lattice_sum: f64,
+    /// Neighbours inside the support of a particle on the initial lattice.
+    pub lattice_count: usize,
     /// Neighbour search radius: kernel support plus R_I, m.
     pub search_radius: f64,
     pub cfl: f64,
@@ -120,6 +122,7 @@ impl Config {
             interp: scene.pressure.interpolation,
             free_surface: scene.pressure.free_surface,
             lattice_sum: kernel.lattice_sum(dx),
+            lattice_count: kernel.lattice_count(dx),
             search_radius: kernel.support() + r_i,
             cfl: scene.time.cfl,
             dt_max: scene.time.dt_max,

@@ -20,6 +20,7 @@ pub(crate) fn test_config(dx: f64, interp: Interpolation, centre: CentreTerm) ->
         interp,
         free_surface: FreeSurfaceMethod::PositionDivergence { threshold: 1.5 },
         lattice_sum: kernel.lattice_sum(dx),
+        lattice_count: kernel.lattice_count(dx),
         search_radius: kernel.support() + r_i,
         cfl: 0.2,
         dt_max: 1e-3,
