@@ -118,12 +118,13 @@ fn dam_break_to_t_10_stays_finite_and_contained() {
 }
 
 /// Known failure (README, "Hard cases"): after the far wall the water is a sheet a few
-/// particles thick that breaks up; its closed Voronoi cells span 21–24 % more area than
-/// their particles' volume (23.5 % at t = 0.57 s, over 158 of the 400), and the energy rises
-/// 1.8e-3 to 3.1e-3 of ρgΣVy above the work (none) from run to run (27 % and 1.2e-2 with the
-/// kernel-sum density term).
+/// particles thick that breaks up; its closed Voronoi cells span 21–27 % more area than
+/// their particles' volume (26.9 % at t = 0.57 s, over 141 of the 400, with the collision
+/// model), and the energy rises 1.8e-3 to 3.1e-3 of ρgΣVy above the work (none) from run to
+/// run (2.2e-3 at t = 0.25 s with the collision model, while the surge runs along the bed; 27 %
+/// and 1.2e-2 with the kernel-sum density term).
 #[test]
-#[ignore = "known failure: volume (the breaking sheet's cells 21-24 % expanded) and energy (up to 3.1e-3 of the potential energy); README, Hard cases"]
+#[ignore = "known failure: volume (the breaking sheet's cells 21-27 % expanded) and energy (up to 2.2e-3 of the potential energy); README, Hard cases"]
 fn dam_break_to_t_10_volume_and_energy() {
     dam_break(Judge::All);
 }

@@ -48,14 +48,18 @@ pub fn hydrostatic() -> HardCase {
 }
 
 /// The square dam break (a = 57 mm, a/20) to T = t√(g/a) = 10: the surge hits the far wall
-/// at 7a, climbs it, overturns and falls back into the water.
+/// at 7a, climbs it, overturns and falls back into the water. With the particle collision model
+/// of the MLPG_R code on (Ma & Zhou 2009; `effects.collision`, 0.5Δx): without it, spray
+/// particles pass through each other (p = 0 on the surface, so nothing keeps them apart), pairs
+/// a few thousandths of a spacing apart fall back into the water, and their near-duplicate rows
+/// blew the a/80 run up at t = 0.612 s (docs/hard_cases.md).
 pub fn dam_break() -> HardCase {
     HardCase {
         key: "dam_break",
         label: "dam break (square) to T = 10",
         case: "cases/dam_break_square.toml",
         spacing: 0.0028575,
-        sets: vec![],
+        sets: vec![r#"effects.collision={kind="ma_zhou_2009"}"#.into()],
         t_end: 10.0 * (0.05715f64 / 9.81).sqrt(),
     }
 }
