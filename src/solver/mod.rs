@@ -84,6 +84,16 @@ pub const HEIGHT_LIMIT_TANK_SIZES: f64 = 100.0;
 /// check fired, and it ran on for 180 000 steps (docs/hard_cases.md).
 pub const SPEED_LIMIT_SQRT_GL: f64 = 100.0;
 
+/// A step that gives the water more than this fraction of its potential energy above the bed
+/// at the start, ρ|g|Σ V (y − y_bed), as kinetic and potential energy together stops the run
+/// (the sanity checks). Without the collision model the a/80 square dam break gained 0.74 of
+/// it in one step (t = 0.6117 s, a near-coincident particle pair given −383 kPa) and ran on
+/// to 4.8 times it with particles at 17 m/s, below [`SPEED_LIMIT_SQRT_GL`]. The largest gain of
+/// one step measured in the shipped cases and the hard cases was 6.5e-3 (the wide dam break at
+/// t = 1.42 s; the square one at a/10 and CFL 0.4 4.8e-3, the fast piston 2.1e-3 with its
+/// work; docs/hard_cases.md).
+pub const ENERGY_JUMP: f64 = 0.1;
+
 impl Config {
     /// The fastest a fluid particle may move, m/s ([`SPEED_LIMIT_SQRT_GL`]); infinite without
     /// gravity or a swaying tank.

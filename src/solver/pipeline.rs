@@ -7,7 +7,7 @@
 
 use super::effects;
 use super::linear::{LinearSolver, SolveError};
-use super::{Clock, Config, Workspace, corrector, free_surface, ppe};
+use super::{Clock, Config, Workspace, corrector, dot, free_surface, norm, ppe};
 use crate::case::{FreeSurfaceMethod, Scene};
 use crate::diagnostics::energy;
 use crate::particles::{Kind, Particles};
@@ -60,6 +60,18 @@ pub enum StageFailure {
         speed: f64,
         limit: f64,
         sqrt_gl: f64,
+        x: f64,
+        y: f64,
+    },
+    #[error(
+        "the water gained {gained:.4e} J/m of kinetic and potential energy in one step, more than {fraction} of its potential energy above the bed at the start ({scale:.4e} J/m); the fastest fluid particle, {particle} at ({x:.4}, {y:.4}) m, moves at {speed:.4e} m/s: the run is blowing up"
+    )]
+    EnergyJump {
+        gained: f64,
+        fraction: f64,
+        scale: f64,
+        particle: usize,
+        speed: f64,
         x: f64,
         y: f64,
     },
@@ -373,8 +385,15 @@ impl Pipeline {
             effects::wall_clamp(ps, ws, cfg);
             Ok(())
         }));
-        stages.push(stage("sanity checks", |ps, ws, cfg, _| {
+        let scale = energy_scale(
+            ps,
+            scene.fluid.density,
+            scene.fluid.gravity,
+            scene.tank.bounds().y[0],
+        );
+        stages.push(stage("sanity checks", move |ps, ws, cfg, clock| {
             check(ps, cfg)?;
+            energy_jump(ps, ws, cfg, clock.dt, scale)?;
             // water that packs twice as densely as it started has collapsed: without shifting,
             // the swaying tank piled particles 146-fold and ran on (measured), and nothing
             // else stopped it
@@ -484,6 +503,59 @@ impl Pipeline {
     }
 }
 
+/// The water's potential energy above the bed, ρ|g|Σ_fluid V (y − y_bed), J/m: the scale of
+/// [`energy_jump`]; 0 without gravity, which turns that check off.
+fn energy_scale(ps: &Particles, rho: f64, g: [f64; 2], bed: f64) -> f64 {
+    let g = norm(g);
+    ps.fluid()
+        .map(|i| rho * g * ps.vol[i] * (ps.pos[i][1] - bed).max(0.0))
+        .sum()
+}
+
+/// Fails the step when the water gained more than [`super::ENERGY_JUMP`] × `scale` of
+/// mechanical energy in it: the kinetic energy's change from the step's start (`ws.v_old`) plus
+/// the potential energy's along the corrector's motion, −Δt Σ m g·uⁿ⁺¹ (g less the tank's
+/// acceleration in a swaying tank's frame, so that the frame's work counts as potential).
+/// Shifting's displacement is left out, which is small in a step. A piston's work is not
+/// subtracted; it is far below the allowance (the fast piston's largest step: 2.1e-3).
+fn energy_jump(
+    ps: &Particles,
+    ws: &Workspace,
+    cfg: &Config,
+    dt: f64,
+    scale: f64,
+) -> Result<(), StageFailure> {
+    if scale <= 0.0 || ws.v_old.len() != ps.len() {
+        return Ok(());
+    }
+    let g = ws.gravity(cfg);
+    let gained: f64 = ps
+        .fluid()
+        .map(|i| {
+            let (v, v0) = (ps.vel[i], ws.v_old[i]);
+            let m = cfg.rho0 * ps.vol[i];
+            0.5 * m * (dot(v, v) - dot(v0, v0)) - m * dt * dot(g, v)
+        })
+        .sum();
+    if gained <= super::ENERGY_JUMP * scale {
+        return Ok(());
+    }
+    let speed = |i: usize| norm(ps.vel[i]);
+    let i = ps
+        .fluid()
+        .max_by(|&a, &b| speed(a).total_cmp(&speed(b)))
+        .expect("water that gained energy has a fluid particle");
+    Err(StageFailure::EnergyJump {
+        gained,
+        fraction: super::ENERGY_JUMP,
+        scale,
+        particle: i,
+        speed: speed(i),
+        x: ps.pos[i][0],
+        y: ps.pos[i][1],
+    })
+}
+
 /// NaN guards and the escape checks.
 fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
     let [x0, x1, y0, _] = cfg.bounds;
@@ -543,7 +615,7 @@ fn check(ps: &Particles, cfg: &Config) -> Result<(), StageFailure> {
 
 #[cfg(test)]
 mod tests {
-    use super::{StageFailure, check};
+    use super::{StageFailure, check, energy_jump, energy_scale};
     use crate::particles::Kind;
     use crate::solver::Config;
     use std::path::Path;
@@ -589,6 +661,51 @@ mod tests {
             Err(e @ StageFailure::TooFast { particle, .. }) => {
                 assert_eq!(particle, i);
                 assert!(e.to_string().contains("100 √(gL)"), "{e}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    /// A step that gives the water more than a tenth of its potential energy above the bed
+    /// stops the run by name (the a/80 dam break without collision gained 0.74 of it in one
+    /// step and ran on below the speed limit); a step just below does not, and gravity's own
+    /// work, kinetic energy the water gains by falling, does not count.
+    #[test]
+    fn a_step_that_makes_energy_stops_the_run() {
+        use crate::solver::{ENERGY_JUMP, Workspace};
+        let scene = crate::case::load(Path::new("cases/dam_break_square.toml"), &[]).unwrap();
+        let cfg = Config::from_scene(&scene);
+        let mut ps = crate::geometry::build(&scene);
+        let scale = energy_scale(&ps, 1000.0, [0.0, -9.81], 0.0);
+        // the column a = 57.15 mm: ρ g a³/2 = 0.916 J/m
+        assert!((scale / 0.9157 - 1.0).abs() < 0.01, "{scale}");
+        let mut ws = Workspace {
+            v_old: vec![[0.0; 2]; ps.len()],
+            ..Default::default()
+        };
+        let dt = 1e-3;
+        assert!(energy_jump(&ps, &ws, &cfg, dt, scale).is_ok());
+        // the whole column falls freely for a step: kinetic energy that gravity gave
+        let fluid: Vec<usize> = ps.fluid().collect();
+        for &i in &fluid {
+            ws.v_old[i] = [0.0, -1.0];
+            ps.vel[i] = [0.0, -1.0 - 9.81 * dt];
+        }
+        assert!(energy_jump(&ps, &ws, &cfg, dt, scale).is_ok());
+        for &i in &fluid {
+            ws.v_old[i] = [0.0; 2];
+            ps.vel[i] = [0.0; 2];
+        }
+        // one particle given sideways a kinetic energy just below, then just above the limit
+        let i = fluid[123];
+        let m = 1000.0 * ps.vol[i];
+        let at = |f: f64| (2.0 * f * ENERGY_JUMP * scale / m).sqrt();
+        ps.vel[i] = [at(0.99), 0.0];
+        assert!(energy_jump(&ps, &ws, &cfg, dt, scale).is_ok());
+        ps.vel[i] = [at(1.01), 0.0];
+        match energy_jump(&ps, &ws, &cfg, dt, scale) {
+            Err(e @ StageFailure::EnergyJump { particle, .. }) => {
+                assert_eq!(particle, i);
+                assert!(e.to_string().contains("blowing up"), "{e}");
             }
             other => panic!("{other:?}"),
         }
