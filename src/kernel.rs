@@ -103,29 +103,23 @@ impl Kernel {
     /// the kernel sum a fully supported particle has at rest. Density ratios are taken
     /// against this, so an undisturbed interior particle has ratio exactly 1.
     pub fn lattice_sum(&self, dx: f64) -> f64 {
-        let n = (self.support() / dx).ceil() as i64 + 1;
-        let mut s = 0.0;
-        for i in -n..=n {
-            for j in -n..=n {
-                let r = ((i * i + j * j) as f64).sqrt() * dx;
-                s += self.w(r) * dx * dx;
-            }
-        }
-        s
+        self.lattice_distances(dx)
+            .fold(0.0, |s, r| s + self.w(r) * dx * dx)
     }
 
     /// How many neighbours a particle of a perfect square lattice of spacing dx has inside
     /// the support (itself not counted): 20 for the support 2.6Δx of h = 1.3Δx.
     pub fn lattice_count(&self, dx: f64) -> usize {
+        self.lattice_distances(dx)
+            .filter(|&r| r > 0.0 && r < self.support())
+            .count()
+    }
+
+    /// The distances from the origin of the points of a square lattice of spacing dx around
+    /// it, out to a spacing beyond the support, row by row.
+    fn lattice_distances(&self, dx: f64) -> impl Iterator<Item = f64> {
         let n = (self.support() / dx).ceil() as i64 + 1;
-        let mut count = 0;
-        for i in -n..=n {
-            for j in -n..=n {
-                let r = ((i * i + j * j) as f64).sqrt() * dx;
-                count += usize::from((i, j) != (0, 0) && r < self.support());
-            }
-        }
-        count
+        (-n..=n).flat_map(move |i| (-n..=n).map(move |j| ((i * i + j * j) as f64).sqrt() * dx))
     }
 }
 
