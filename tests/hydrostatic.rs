@@ -88,3 +88,60 @@ fn hydrostatic_tank_stays_at_rest_for_two_seconds() {
         top.len()
     );
 }
+
+/// Two interior particles 0.003Δx apart in the resting tank (one moved next to its neighbour,
+/// which also leaves a hole where it was): the pair shares one pressure (`src/solver/ppe.rs`,
+/// `TWIN`), and the first step's pressure stays within 200 Pa of ρ g depth and the water below
+/// 0.05 m/s. With a Rankine row each, the near-duplicate rows gave 978 Pa and 0.15 m/s here
+/// (measured), and in the a/80 dam break, at a step 60 times smaller, −383 kPa in one step.
+/// With the pair's partner 0.1Δx away (no tie): 136 Pa, 0.012 m/s; tied at 0.003Δx: 85 Pa,
+/// 0.0097 m/s, most of it the hole's.
+#[test]
+fn a_nearly_coincident_pair_in_still_water_shares_one_pressure() {
+    let scene = case::load(Path::new("cases/hydrostatic.toml"), &[]).unwrap();
+    let depth = scene.fluid_blocks[0].y[1];
+    let rho = scene.fluid.density;
+    let mut sim = Simulation::new(scene);
+    for _ in 0..20 {
+        sim.step_towards(f64::INFINITY).unwrap();
+    }
+    let dx = sim.config().dx;
+    let mut state = sim.save_state();
+    let ps = &mut state.particles;
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    let fluid: Vec<usize> = ps.fluid().collect();
+    let centre = [0.3, 0.5 * depth];
+    let i = *fluid
+        .iter()
+        .min_by(|&&a, &&b| dist(ps.pos[a], centre).total_cmp(&dist(ps.pos[b], centre)))
+        .unwrap();
+    let xi = ps.pos[i];
+    let j = *fluid
+        .iter()
+        .filter(|&&k| k != i)
+        .min_by(|&&a, &&b| dist(ps.pos[a], xi).total_cmp(&dist(ps.pos[b], xi)))
+        .unwrap();
+    ps.pos[j] = [xi[0] + 0.003 * dx, xi[1] + 0.0009 * dx];
+    sim.restore_state(&state).unwrap();
+    sim.step_towards(f64::INFINITY).unwrap();
+    let ps = sim.particles();
+    let top = ps
+        .fluid()
+        .map(|k| ps.pos[k][1])
+        .fold(f64::NEG_INFINITY, f64::max)
+        + 0.5 * dx;
+    let worst = ps
+        .fluid()
+        .map(|k| (ps.p[k] - rho * 9.81 * (top - ps.pos[k][1])).abs())
+        .fold(0.0, f64::max);
+    let fastest = ps
+        .fluid()
+        .map(|k| ps.vel[k][0].hypot(ps.vel[k][1]))
+        .fold(0.0, f64::max);
+    eprintln!(
+        "pair {i}, {j} at 0.003 dx: pressure off rho g depth by {worst:.1} Pa at most, fastest {fastest:.3e} m/s; p {:.1} and {:.1} Pa",
+        ps.p[i], ps.p[j]
+    );
+    assert!(worst < 200.0, "pressure off by {worst:.1} Pa");
+    assert!(fastest < 0.05, "the water moves at {fastest:.3e} m/s");
+}

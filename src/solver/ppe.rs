@@ -25,6 +25,9 @@
 //!
 //! **Free-surface particle:** p = 0 (Dirichlet).
 //!
+//! **A fluid particle within 0.05Δx of one of lower index** takes its pressure, p_i = p_j
+//! ([`TWIN`]): two Rankine rows that near coincide make the matrix nearly singular.
+//!
 //! **Wall particle w** (Ma & Zhou 2009 via seed Eq. 5): n·∇p = (ρ/Δt) n·(ũ* − U), with n the
 //! outward normal, ũ* the Shepard average of the fluid's u* around w and U the wall velocity.
 //! n·∇p is discretised by the weighted-least-squares gradient over the fluid and wall
@@ -232,6 +235,11 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
                         }
                         *b = 0.0;
                     }
+                    Kind::Fluid if let Some(j) = twin(ps, ws_ref, cfg, i) => {
+                        entries.push((i as u32, scale_dirichlet));
+                        entries.push((j as u32, -scale_dirichlet));
+                        *b = 0.0;
+                    }
                     Kind::Fluid => {
                         *b = rankine_row(ps, ws_ref, cfg, clock, i, sc, entries);
                         if !diagonal_is_sound(&entries[start..], i) {
@@ -269,6 +277,32 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
     }
     ws.blocks = blocks;
     ws.rhs = rhs;
+}
+
+/// A fluid particle closer than this to a fluid particle of lower index, in spacings, takes
+/// that particle's pressure (the row p_i − p_j = 0) instead of a Rankine row of its own.
+///
+/// Two particles a few thousandths of a spacing apart have Rankine rows that are near
+/// duplicates: the same circle, the same interpolant, the partner's coefficient about equal
+/// to the diagonal (0.97 and 1.03, measured), and right-hand sides that differ through their
+/// Voronoi cells. In the a/80 dam break two interior particles 0.003Δx apart got −383 kPa in
+/// one converged step (t = 0.6117 s) and the water gained 0.74 of its potential energy; with
+/// the tie that run went on to T = 10. Nothing in the scheme parts such a pair (p = 0 on the
+/// surface, where they form; the kernel's gradient vanishes at r = 0); the collision model
+/// (`effects.collision`) keeps them from forming. In still water a pair at 0.003Δx put the
+/// pressure 978 Pa off hydrostatic with a row each and 85 Pa tied (`tests/hydrostatic.rs`).
+const TWIN: f64 = 0.05;
+
+/// The fluid particle of lowest index within [`TWIN`]·Δx of fluid particle `i`, if it is
+/// lower than `i`.
+fn twin(ps: &Particles, ws: &Workspace, cfg: &Config, i: usize) -> Option<usize> {
+    let near = TWIN * cfg.dx;
+    ws.nbr
+        .of(i)
+        .iter()
+        .map(|&j| j as usize)
+        .filter(|&j| j < i && ps.kind[j] == Kind::Fluid && norm(sub(ps.pos[j], ps.pos[i])) < near)
+        .min()
 }
 
 /// Anchors each unanchored component of the assembled matrix
