@@ -90,8 +90,8 @@ pub const SPEED_LIMIT_SQRT_GL: f64 = 100.0;
 /// it in one step (t = 0.6117 s, a near-coincident particle pair given −383 kPa) and ran on
 /// to 4.8 times it with particles at 17 m/s, below [`SPEED_LIMIT_SQRT_GL`]. The largest gain of
 /// one step measured in the shipped cases and the hard cases was 6.5e-3 (the wide dam break at
-/// t = 1.42 s; the square one at a/10 and CFL 0.4 4.8e-3, the fast piston 2.1e-3 with its
-/// work; docs/hard_cases.md).
+/// t = 1.42 s, a pair too, before the pressure equation tied pairs; 2.9e-4 since), the square
+/// one at a/10 and CFL 0.4 4.8e-3, the fast piston 2.1e-3 with its work (docs/hard_cases.md).
 pub const ENERGY_JUMP: f64 = 0.1;
 
 impl Config {
