@@ -502,7 +502,10 @@ echo $? > timeout.rc
 NODE=$!
 "$PY" "$PEER" listen --end 100 --idle 3 > peer.json 2> peer.err &
 PEER_PID=$!
-sleep 3
+# the node waits for its subscriber, then 1.5 s more; interrupt it once it has stepped for a
+# second (a fixed 3 s sleep caught it still waiting when the peer took 1.5 s to match)
+for i in $(seq 300); do grep -q "stepping to" sigint.err && break; sleep 0.1; done
+sleep 1
 kill -INT $NODE
 wait $NODE; echo $? > sigint.rc
 wait $PEER_PID; echo $? > peer.rc
