@@ -302,6 +302,17 @@ mod tests {
     use crate::case::{CentreTerm, Interpolation};
     use crate::solver::ppe::tests::test_config;
 
+    /// Neighbour lists, visibility, density ratios and the free-surface flags of `ps`.
+    fn flagged(ps: &mut Particles, cfg: &Config) -> Workspace {
+        let mut ws = Workspace::default();
+        ws.grid.build(&ps.pos, cfg.search_radius);
+        ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
+        visibility(ps, &mut ws, cfg);
+        density_ratio(ps, &mut ws, cfg);
+        identify(ps, &mut ws, cfg);
+        ws
+    }
+
     /// Two fluid particles just inside each other's support, so each has a fluid neighbour
     /// whose kernel weight is next to nothing, and nothing else: both are on the surface (the
     /// splash of the H/80 wide dam break, where taking them for interior made the pressure
@@ -342,14 +353,9 @@ mod tests {
             }
         }
         let centre = 2 + 4 * 9 + 4;
-        let mut ws = Workspace::default();
-        ws.grid.build(&ps.pos, cfg.search_radius);
-        ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
-        visibility(&ps, &mut ws, &cfg);
-        density_ratio(&ps, &mut ws, &cfg);
+        flagged(&mut ps, &cfg);
         let w = cfg.kernel.w(r) * dx * dx;
         assert!(w > 0.0 && w < 1e-12, "the neighbour's weight {w:e}");
-        identify(&mut ps, &mut ws, &cfg);
         assert!(
             ps.free_surface[0] && ps.free_surface[1],
             "the pair: {:?}",
@@ -395,17 +401,12 @@ mod tests {
             let at = [0.0007 + x * dx, 0.146 + y * dx];
             ps.push(Kind::Fluid, at, dx * dx, [0.0; 2], id as u32);
         }
-        let mut ws = Workspace::default();
-        ws.grid.build(&ps.pos, cfg.search_radius);
-        ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
-        visibility(&ps, &mut ws, &cfg);
-        density_ratio(&ps, &mut ws, &cfg);
+        let ws = flagged(&mut ps, &cfg);
         assert!(
             ws.alpha[0] > 0.9 && ws.alpha[1] > 0.9,
             "{:?}",
             &ws.alpha[..2]
         );
-        identify(&mut ps, &mut ws, &cfg);
         let interior: Vec<usize> = (0..ps.len()).filter(|&i| !ps.free_surface[i]).collect();
         assert!(interior.is_empty(), "taken for interior: {interior:?}");
     }
@@ -429,12 +430,7 @@ mod tests {
         for &i in &fluid {
             ps.pos[i][1] += 0.3 * dx;
         }
-        let mut ws = Workspace::default();
-        ws.grid.build(&ps.pos, cfg.search_radius);
-        ws.nbr.rebuild(&ws.grid, &ps.pos, cfg.search_radius);
-        visibility(&ps, &mut ws, &cfg);
-        density_ratio(&ps, &mut ws, &cfg);
-        identify(&mut ps, &mut ws, &cfg);
+        flagged(&mut ps, &cfg);
         let y = |i: usize| ps.pos[i][1];
         let bottom = fluid.iter().map(|&i| y(i)).fold(f64::INFINITY, f64::min);
         let top = fluid
