@@ -6,7 +6,9 @@
 //! (keys: hydrostatic, dam_break, overhang, fast_piston, sloshing; default all) at the test's
 //! spacing divided by each factor F (default 1,2) on the default rayon pool, under the same
 //! monitor as the tests, and writes a markdown table to `benches/results/hard_cases.md` (or
-//! `--out`). Under `cargo test --all-targets` (no `--bench`) it smoke-runs the dam break at
+//! `--out`). `--set KEY=VALUE` (repeatable) overrides a case key after the suite's own
+//! overrides, as `isph-r run --set` does; `--unset KEY` drops the suite's override of KEY (e.g.
+//! `--unset effects.collision` runs the dam break without the collision model). Under `cargo test --all-targets` (no `--bench`) it smoke-runs the dam break at
 //! a/10 for a few hundredths of a second and writes nothing.
 
 mod common;
@@ -54,6 +56,27 @@ fn main() {
             _ => panic!("--refine takes factors of at least 1 (the test's spacing divided by each), not {v:?}"),
         })
         .collect();
+    let extra = common::flag_values(&args, "--set");
+    let unset = common::flag_values(&args, "--unset");
+    let key_of = |s: &str| s.split('=').next().unwrap_or_default().trim().to_string();
+    for u in &unset {
+        assert!(
+            cases.iter().any(|c| c.sets.iter().any(|s| key_of(s) == *u)),
+            "--unset {u}: none of the chosen cases overrides it; their overrides are {:?}",
+            cases
+                .iter()
+                .flat_map(|c| c.sets.iter().map(|s| key_of(s)))
+                .collect::<Vec<_>>()
+        );
+    }
+    let cases: Vec<suite::HardCase> = cases
+        .into_iter()
+        .map(|mut c| {
+            c.sets.retain(|s| !unset.contains(&key_of(s)));
+            c.sets.extend(extra.iter().cloned());
+            c
+        })
+        .collect();
     let out = common::flag_value(&args, "--out").map_or("benches/results/hard_cases.md", |v| v);
     let (cases, refine) = if bench {
         (cases, refine)
@@ -69,11 +92,11 @@ fn main() {
     let mut table = String::new();
     let _ = writeln!(
         table,
-        "| case | Δx, mm | particles (fluid) | steps | simulated, s | wall, s | particle-steps/s | largest area change | largest energy excess, of ρgΣVy | work in, J/m | shifting's ΔPE, J/m | most solver iterations | criteria (area ≤ 1 %, excess ≤ 1e-3) |"
+        "| case | Δx, mm | particles (fluid) | steps | simulated, s | wall, s | particle-steps/s | largest area change | largest energy excess, of ρgΣVy | work in, J/m | shifting's ΔPE, J/m | most solver iterations | tied pairs, most in a step / particle-steps | criteria (area ≤ 1 %, excess ≤ 1e-3) |"
     );
     let _ = writeln!(
         table,
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for c in &cases {
         for &f in &refine {
@@ -123,7 +146,7 @@ fn main() {
                 .find(|(name, _)| name.starts_with("particle shifting"))
                 .map_or("—".to_string(), |(_, [_, pe])| format!("{pe:+.3}"));
             let row = format!(
-                "| {} | {:.3} | {} ({}) | {} | {:.3} | {:.1} | {:.0} | {change} | {:.2e} (t = {:.2} s) | {:.3} | {lift} | {} | {verdict} |",
+                "| {} | {:.3} | {} ({}) | {} | {:.3} | {:.1} | {:.0} | {change} | {:.2e} (t = {:.2} s) | {:.3} | {lift} | {} | {} / {} | {verdict} |",
                 c.key,
                 1e3 * dx,
                 o.particles,
@@ -136,6 +159,8 @@ fn main() {
                 m.max_excess_at,
                 m.work,
                 m.max_iterations,
+                m.max_tied,
+                m.tied_particle_steps,
             );
             eprintln!("{row}");
             let _ = writeln!(table, "{row}");
@@ -144,10 +169,22 @@ fn main() {
     let text = format!(
         "# The hard cases on a ladder of spacings\n\n\
          `cargo bench --bench hard_cases` ({} rayon threads; load average at the start: {}). \
-         Each case as in `tests/hard_cases.rs`, at the test's spacing divided by {}; \
+         Each case as in `tests/hard_cases.rs`{}, at the test's spacing divided by {}; \
          the area is the closed Voronoi cells' (Σ V / Σ A), the excess E − E₀ − W as a \
          fraction of the water's potential energy above the bed at the start.\n\n{table}",
         rayon::current_num_threads(),
+        {
+            let mut v: Vec<String> = unset
+                .iter()
+                .map(|u| format!("without the suite's `{u}`"))
+                .collect();
+            v.extend(extra.iter().map(|e| format!("`--set {e}`")));
+            if v.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", v.join(", "))
+            }
+        },
         load.split_whitespace()
             .take(3)
             .collect::<Vec<_>>()

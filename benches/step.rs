@@ -161,12 +161,7 @@ fn main() {
         None => vec![5_000],
     };
     let work: f64 = value("--work").map_or(2e6, |v| v.parse().unwrap());
-    let sets: Vec<String> = args
-        .iter()
-        .zip(args.iter().skip(1))
-        .filter(|(flag, _)| *flag == "--set")
-        .map(|(_, v)| v.clone())
-        .collect();
+    let sets = common::flag_values(&args, "--set");
     let out = value("--out").map_or("benches/results/step.md", |v| v.as_str());
     let smoke = !bench;
     if smoke {

@@ -267,6 +267,10 @@ pub struct Monitor {
     pub worst_kernel_area_change_at: (f64, usize),
     /// The largest pressure-solver iteration count of a step.
     pub max_iterations: usize,
+    /// The most fluid particles a step tied to a nearly coincident partner's pressure
+    /// ([`StepReport::tied_particles`]), and the particle-steps so tied over the run.
+    pub max_tied: usize,
+    pub tied_particle_steps: u64,
     pub steps: u64,
     /// Simulated time, s.
     pub time: f64,
@@ -306,6 +310,8 @@ impl Monitor {
             worst_kernel_area_change: 0.0,
             worst_kernel_area_change_at: (sim.time(), 0),
             max_iterations: 0,
+            max_tied: 0,
+            tied_particle_steps: 0,
             steps: 0,
             time: sim.time(),
             piston_power: piston_power(sim.particles()),
@@ -377,6 +383,8 @@ impl Monitor {
             }
         }
         self.max_iterations = self.max_iterations.max(r.solver_iterations);
+        self.max_tied = self.max_tied.max(r.tied_particles);
+        self.tied_particle_steps += r.tied_particles as u64;
         self.steps += 1;
         self.time = r.time;
         Ok(())

@@ -29,6 +29,9 @@ pub struct StepReport {
     pub solver_residual: f64,
     pub free_surface_particles: usize,
     pub clamped_particles: usize,
+    /// Fluid particles whose pressure was tied to a nearly coincident partner's (within
+    /// 0.05Δx) instead of a Rankine row of their own.
+    pub tied_particles: usize,
     /// Wall time of the step, s.
     pub wall_time: f64,
     /// One entry per sensor: its reading when it was due this step.
@@ -388,6 +391,7 @@ impl Simulation {
             solver_residual: self.ws.solve.residual,
             free_surface_particles: self.ws.n_free_surface,
             clamped_particles: self.ws.n_clamped,
+            tied_particles: self.ws.n_tied,
             wall_time: start.elapsed().as_secs_f64(),
             readings,
         })

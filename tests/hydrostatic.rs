@@ -103,7 +103,8 @@ fn a_nearly_coincident_pair_in_still_water_shares_one_pressure() {
     let rho = scene.fluid.density;
     let mut sim = Simulation::new(scene);
     for _ in 0..20 {
-        sim.step_towards(f64::INFINITY).unwrap();
+        let r = sim.step_towards(f64::INFINITY).unwrap();
+        assert_eq!(r.tied_particles, 0, "a lattice has no pair to tie");
     }
     let dx = sim.config().dx;
     let mut state = sim.save_state();
@@ -123,7 +124,11 @@ fn a_nearly_coincident_pair_in_still_water_shares_one_pressure() {
         .unwrap();
     ps.pos[j] = [xi[0] + 0.003 * dx, xi[1] + 0.0009 * dx];
     sim.restore_state(&state).unwrap();
-    sim.step_towards(f64::INFINITY).unwrap();
+    let report = sim.step_towards(f64::INFINITY).unwrap();
+    assert_eq!(
+        report.tied_particles, 1,
+        "the pair's second particle is tied to the first"
+    );
     let ps = sim.particles();
     let top = ps
         .fluid()

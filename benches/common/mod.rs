@@ -12,6 +12,15 @@ pub fn flag_value<'a>(args: &'a [String], flag: &str) -> Option<&'a String> {
         .and_then(|k| args.get(k + 1))
 }
 
+/// Every value given after `flag` (`--set A=1 --set B=2`), in order.
+pub fn flag_values(args: &[String], flag: &str) -> Vec<String> {
+    args.iter()
+        .zip(args.iter().skip(1))
+        .filter(|(f, _)| *f == flag)
+        .map(|(_, v)| v.clone())
+        .collect()
+}
+
 /// Time spent in the pressure solve, out of `Simulation::stage_timings`.
 pub fn solve_time(stages: &[(String, Duration)]) -> Duration {
     stages

@@ -37,6 +37,8 @@ struct Stats {
     dt_max: f64,
     free_surface_max: usize,
     clamped_sum: u64,
+    tied_sum: u64,
+    tied_max: usize,
 }
 
 impl RunRecorder {
@@ -137,6 +139,8 @@ impl RunRecorder {
         s.dt_max = s.dt_max.max(r.dt);
         s.free_surface_max = s.free_surface_max.max(r.free_surface_particles);
         s.clamped_sum += r.clamped_particles as u64;
+        s.tied_sum += r.tied_particles as u64;
+        s.tied_max = s.tied_max.max(r.tied_particles);
         self.row(r.time, &r.readings)
     }
 
@@ -264,6 +268,8 @@ impl RunRecorder {
             dt_max: s.dt_max,
             max_free_surface_particles: s.free_surface_max,
             clamped_particle_steps: s.clamped_sum,
+            tied_particle_steps: s.tied_sum,
+            max_tied_particles: s.tied_max,
             fluid_area_change: ps.fluid_area() / initial_area(scene) - 1.0,
             stages: sim
                 .stage_timings()
@@ -382,6 +388,10 @@ pub struct Summary {
     pub dt_max: f64,
     pub max_free_surface_particles: usize,
     pub clamped_particle_steps: u64,
+    /// Particle-steps whose pressure was tied to a nearly coincident partner's (`ppe::TWIN`),
+    /// and the most in one step.
+    pub tied_particle_steps: u64,
+    pub max_tied_particles: usize,
     /// Relative change of the fluid area (volume per unit depth) since t = 0.
     pub fluid_area_change: f64,
     pub stages: Vec<StageTime>,

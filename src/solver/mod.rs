@@ -235,6 +235,9 @@ pub struct Workspace {
     pub n_free_surface: usize,
     /// Fluid particles pushed back by the wall clamp in this step.
     pub n_clamped: usize,
+    /// Fluid particles whose pressure row tied them to a nearly coincident partner in this
+    /// step (`ppe::TWIN`).
+    pub n_tied: usize,
 }
 
 /// The first wall of `half_planes` (a point on its surface, the outward normal) that `x` lies

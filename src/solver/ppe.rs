@@ -82,6 +82,8 @@ pub struct Scratch {
 pub struct RowBlock {
     pub entries: Vec<(u32, f64)>,
     pub len: Vec<u32>,
+    /// Rows of this block that tie a particle to its twin.
+    pub tied: usize,
     pub scratch: Scratch,
 }
 
@@ -218,10 +220,12 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
             let RowBlock {
                 entries,
                 len,
+                tied,
                 scratch: sc,
             } = block;
             entries.clear();
             len.clear();
+            *tied = 0;
             for (k, b) in rhs.iter_mut().enumerate() {
                 let i = bk * ROW_BLOCK + k;
                 let start = entries.len();
@@ -239,6 +243,7 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
                         entries.push((i as u32, scale_dirichlet));
                         entries.push((j as u32, -scale_dirichlet));
                         *b = 0.0;
+                        *tied += 1;
                     }
                     Kind::Fluid => {
                         *b = rankine_row(ps, ws_ref, cfg, clock, i, sc, entries);
@@ -275,6 +280,7 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
     for block in &blocks {
         m.extend_rows(&block.entries, &block.len);
     }
+    ws.n_tied = blocks.iter().map(|b| b.tied).sum();
     ws.blocks = blocks;
     ws.rhs = rhs;
 }
