@@ -141,7 +141,7 @@ fn solitary_wave_under_the_150_degree_overhang_stays_finite_and_contained_and_ke
 }
 
 /// Known failure (README, "Hard cases"): the water's energy ends above the piston's work as
-/// measured from its wall pressures (4.9e-3 of ρgΣVy at most; 1.55e-2 with the kernel-sum
+/// measured from its wall pressures (4.8e-3 of ρgΣVy at most; 1.55e-2 with the kernel-sum
 /// density term).
 #[test]
 #[ignore = "known failure: energy above the piston's measured work (README, Hard cases)"]
@@ -164,17 +164,17 @@ fn fast_piston_at_half_the_celerity_stays_finite_and_contained() {
 /// the kernel-sum density term). It passed before (3.7e-4) because the first column of
 /// water, 0.6–0.8Δx from the retreating face, was then taken for surface and the pressure at
 /// the face's foot swung between 43 Pa and 12.8 kPa for eight steps, and the excess fell to
-/// −2.2e-3. The water also expands by 1.3 % (Voronoi cells, at t = 3.6 s; 0.4 % of the
+/// −2.2e-3. The water also expands by 1.4 % (Voronoi cells, at t = 4.7 s; 0.4 % of the
 /// clearly interior water; 4.1 % with the kernel-sum term).
 #[test]
-#[ignore = "known failure: energy 1.3e-3 of the potential energy above the work in while the piston first draws back; area 1.3 % expanded (README, Hard cases)"]
+#[ignore = "known failure: energy 1.3e-3 of the potential energy above the work in while the piston first draws back; area 1.4 % expanded (README, Hard cases)"]
 fn fast_piston_at_half_the_celerity_volume_and_energy() {
     fast_piston(Judge::All);
 }
 
 /// The same piston at twice the resolution (Δx 12.5 mm, 7 840 fluid particles) meets all
-/// three criteria: `cargo bench --bench hard_cases` measured the area 0.69 % expanded and the
-/// largest excess 6.1e-4 of ρgΣVy (3 941 steps, 182 s on two threads). It is the one moving
+/// three criteria: `cargo bench --bench hard_cases` measured the area 0.81 % expanded and the
+/// largest excess 6.1e-4 of ρgΣVy (3 821 steps, 268 s on two threads, 2026-12-25). It is the one moving
 /// case that the tests can hold to everything at a cost CI can carry; the others need finer
 /// spacings still or fail at every spacing tried (README, Hard cases).
 #[test]
@@ -193,13 +193,14 @@ fn sloshing_near_resonance_stays_finite_and_contained() {
     sloshing(Judge::Stability);
 }
 
-/// Known failure (README, "Hard cases"): the energy rises 7.4e-3 of ρgΣVy above the work put
-/// in (particle shifting lifts the water by 23.3 J/m against 6.7 J/m of work in, the energy
+/// Known failure (README, "Hard cases"): the energy rises 8.0e-3 of ρgΣVy above the work put
+/// in (particle shifting lifts the water by 23.2 J/m against 6.9 J/m of work in, the energy
 /// ledger, and the pressure step takes most of it back; without shifting the tank collapses),
 /// and the water expands by 1.7–1.9 % (Voronoi cells; 0.6–0.7 % of the clearly interior
-/// water; 4.0 % with the kernel-sum density term).
+/// water; 4.0 % with the kernel-sum density term). At a quarter of the spacing (2.5 mm, the
+/// bench, 19.5 minutes) it meets both: 0.72 % and 3.2e-4.
 #[test]
-#[ignore = "known failure: energy 7.4e-3 of the potential energy above the work in; area 1.7-1.9 % expanded (README, Hard cases)"]
+#[ignore = "known failure: energy 8.0e-3 of the potential energy above the work in; area 1.7-1.9 % expanded (README, Hard cases)"]
 fn sloshing_near_resonance_volume_and_energy() {
     sloshing(Judge::All);
 }

@@ -293,9 +293,11 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
 /// to the diagonal (0.97 and 1.03, measured), and right-hand sides that differ through their
 /// Voronoi cells. In the a/80 dam break two interior particles 0.003Δx apart got −383 kPa in
 /// one converged step (t = 0.6117 s) and the water gained 0.74 of its potential energy; with
-/// the tie that run went on to T = 10. Nothing in the scheme parts such a pair (p = 0 on the
+/// the tie that step went through. Nothing in the scheme parts such a pair (p = 0 on the
 /// surface, where they form; the kernel's gradient vanishes at r = 0); the collision model
-/// (`effects.collision`) keeps them from forming. In still water a pair at 0.003Δx put the
+/// (`effects.collision`) keeps them from forming, and the tie alone is not enough: without
+/// collision the a/80 dam break was still stopped at t = 0.346 s, by three interior particles
+/// in the froth, two of them 0.11Δx apart, at 8–11 kPa (docs/hard_cases.md). In still water a pair at 0.003Δx put the
 /// pressure 978 Pa off hydrostatic with a row each and 85 Pa tied (`tests/hydrostatic.rs`).
 const TWIN: f64 = 0.05;
 
