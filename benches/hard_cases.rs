@@ -8,8 +8,9 @@
 //! monitor as the tests, and writes a markdown table to `benches/results/hard_cases.md` (or
 //! `--out`). `--set KEY=VALUE` (repeatable) overrides a case key after the suite's own
 //! overrides, as `isph-r run --set` does; `--unset KEY` drops the suite's override of KEY (e.g.
-//! `--unset effects.collision` runs the dam break without the collision model). Under `cargo test --all-targets` (no `--bench`) it smoke-runs the dam break at
-//! a/10 for a few hundredths of a second and writes nothing.
+//! `--unset effects.collision` runs the dam break without the collision model). Under
+//! `cargo test --all-targets` (no `--bench`) it smoke-runs the dam break at a/10 for a few
+//! hundredths of a second and writes nothing.
 
 mod common;
 #[path = "../tests/common/hard_case_suite.rs"]
@@ -69,6 +70,19 @@ fn main() {
                 .collect::<Vec<_>>()
         );
     }
+    // what the table's heading says of the overrides changed
+    let variant = {
+        let mut v: Vec<String> = unset
+            .iter()
+            .map(|u| format!("without the suite's `{u}`"))
+            .collect();
+        v.extend(extra.iter().map(|e| format!("`--set {e}`")));
+        if v.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", v.join(", "))
+        }
+    };
     let cases: Vec<suite::HardCase> = cases
         .into_iter()
         .map(|mut c| {
@@ -173,18 +187,7 @@ fn main() {
          the area is the closed Voronoi cells' (Σ V / Σ A), the excess E − E₀ − W as a \
          fraction of the water's potential energy above the bed at the start.\n\n{table}",
         rayon::current_num_threads(),
-        {
-            let mut v: Vec<String> = unset
-                .iter()
-                .map(|u| format!("without the suite's `{u}`"))
-                .collect();
-            v.extend(extra.iter().map(|e| format!("`--set {e}`")));
-            if v.is_empty() {
-                String::new()
-            } else {
-                format!(" ({})", v.join(", "))
-            }
-        },
+        variant,
         load.split_whitespace()
             .take(3)
             .collect::<Vec<_>>()

@@ -29,8 +29,8 @@ pub struct StepReport {
     pub solver_residual: f64,
     pub free_surface_particles: usize,
     pub clamped_particles: usize,
-    /// Fluid particles whose pressure was tied to a nearly coincident partner's (within
-    /// 0.05Δx) instead of a Rankine row of their own.
+    /// Fluid particles whose pressure was tied to a nearly coincident partner's (closer than
+    /// `solver::ppe::TWIN` spacings) instead of a Rankine row of their own.
     pub tied_particles: usize,
     /// Wall time of the step, s.
     pub wall_time: f64,

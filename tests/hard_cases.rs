@@ -174,9 +174,10 @@ fn fast_piston_at_half_the_celerity_volume_and_energy() {
 
 /// The same piston at twice the resolution (Δx 12.5 mm, 7 840 fluid particles) meets all
 /// three criteria: `cargo bench --bench hard_cases` measured the area 0.81 % expanded and the
-/// largest excess 6.1e-4 of ρgΣVy (3 821 steps, 268 s on two threads, 2026-12-25). It is the one moving
-/// case that the tests can hold to everything at a cost CI can carry; the others need finer
-/// spacings still or fail at every spacing tried (README, Hard cases).
+/// largest excess 6.1e-4 of ρgΣVy (3 821 steps, 268 s on two threads, 2026-12-25). It is the
+/// one moving case that the tests can hold to everything at a cost CI can carry; the overhang
+/// (6.25 mm) and the sloshing tank (2.5 mm) meet both only at spacings that take minutes, and
+/// the dam break fails at every spacing tried (README, Hard cases).
 #[test]
 fn fast_piston_at_half_the_celerity_at_twice_the_resolution_keeps_its_area_and_energy() {
     let mut hc = suite::fast_piston();

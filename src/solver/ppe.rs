@@ -297,8 +297,9 @@ pub fn assemble(ps: &Particles, ws: &mut Workspace, cfg: &Config, clock: &Clock)
 /// surface, where they form; the kernel's gradient vanishes at r = 0); the collision model
 /// (`effects.collision`) keeps them from forming, and the tie alone is not enough: without
 /// collision the a/80 dam break was still stopped at t = 0.346 s, by three interior particles
-/// in the froth, two of them 0.11Δx apart, at 8–11 kPa (docs/hard_cases.md). In still water a pair at 0.003Δx put the
-/// pressure 978 Pa off hydrostatic with a row each and 85 Pa tied (`tests/hydrostatic.rs`).
+/// in the froth, two of them 0.11Δx apart, at 8–11 kPa (docs/hard_cases.md). In still water a
+/// pair at 0.003Δx put the pressure 978 Pa off hydrostatic with a row each and 85 Pa tied
+/// (`tests/hydrostatic.rs`).
 const TWIN: f64 = 0.05;
 
 /// The fluid particle of lowest index within [`TWIN`]·Δx of fluid particle `i`, if it is
